@@ -1,0 +1,115 @@
+"""Small checks shared by every model's parameter sets and config readers.
+
+Each check raises :class:`railcorr.errors.ConfigError` naming the field, the value and what is
+allowed. Use them in ``__post_init__`` of frozen dataclasses and when reading TOML tables.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from railcorr.errors import ConfigError
+
+
+def as_float(field: str, value: Any) -> float:
+    """Return ``value`` as a finite float, or raise naming ``field``."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(field, f"expected a number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ConfigError(field, f"must be finite, got {value!r}")
+    return x
+
+
+def positive(field: str, value: Any) -> float:
+    """A finite number > 0."""
+    x = as_float(field, value)
+    if x <= 0.0:
+        raise ConfigError(field, f"must be > 0, got {value!r}")
+    return x
+
+
+def non_negative(field: str, value: Any) -> float:
+    """A finite number >= 0."""
+    x = as_float(field, value)
+    if x < 0.0:
+        raise ConfigError(field, f"must be >= 0, got {value!r}")
+    return x
+
+
+def in_range(
+    field: str,
+    value: Any,
+    low: float,
+    high: float,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> float:
+    """A finite number in [low, high]; either end may be open."""
+    x = as_float(field, value)
+    lo_ok = x > low if low_open else x >= low
+    hi_ok = x < high if high_open else x <= high
+    if not (lo_ok and hi_ok):
+        lb = "(" if low_open else "["
+        rb = ")" if high_open else "]"
+        raise ConfigError(field, f"must be in {lb}{low:g}, {high:g}{rb}, got {value!r}")
+    return x
+
+
+def integer(field: str, value: Any, *, minimum: int | None = None) -> int:
+    """An int (not a bool), optionally >= ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, float) and value.is_integer():
+            value = int(value)
+        else:
+            raise ConfigError(field, f"expected an integer, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ConfigError(field, f"must be >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def choice(field: str, value: Any, allowed: Iterable[str]) -> str:
+    """One of a fixed set of strings."""
+    options = tuple(allowed)
+    if value not in options:
+        raise ConfigError(field, f"must be one of {', '.join(map(repr, options))}, got {value!r}")
+    return str(value)
+
+
+def check_keys(section: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
+    """Reject unknown keys in a TOML table (typos must not be silently ignored)."""
+    allowed_set = set(allowed)
+    unknown = sorted(set(table) - allowed_set)
+    if unknown:
+        prefix = f"{section}." if section else ""
+        raise ConfigError(
+            f"{prefix}{unknown[0]}",
+            f"unknown key; allowed keys in [{section or 'top level'}] are "
+            f"{', '.join(sorted(allowed_set))}",
+        )
+
+
+def table(section: str, parent: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """The sub-table ``parent[name]`` (empty if absent); error if it is not a table."""
+    value = parent.get(name, {})
+    if not isinstance(value, dict):
+        where = f"{section}.{name}" if section else name
+        raise ConfigError(where, f"expected a table, got {value!r}")
+    return value
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file, turning I/O and syntax errors into :class:`ConfigError` with the path."""
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(str(p), "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(p), f"invalid TOML: {exc}") from None

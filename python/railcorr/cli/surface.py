@@ -1,0 +1,12 @@
+"""`railcorr` sub-commands of the surface model (being written; see its issue)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+
+def register(sub: Any) -> None:  # pragma: no cover - replaced by the surface work
+    """Register nothing yet."""
+    del sub
+    _ = argparse
