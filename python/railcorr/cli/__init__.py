@@ -49,6 +49,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RailcorrError as exc:
         print(f"railcorr: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # Output piped into e.g. `head`: stop quietly, as Unix tools do.
+        sys.stderr.close()
+        return 0
     return int(status or 0)
 
 
