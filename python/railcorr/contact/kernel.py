@@ -1,0 +1,802 @@
+"""The Python face of the compiled contact kernel ``railcorr._core`` (paper §2.3, eqs 4–12, 18).
+
+Parameter sets (:class:`Material`, :class:`Geometry`, :class:`Irregularity`,
+:class:`PotentialArea`), the mesh with its influence tables (:class:`ContactMesh`), the solvers
+(:func:`solve_normal`, :func:`solve_tangential`), the transient-rolling state machine
+(:class:`TransientRolling`) and the result objects holding numpy arrays.
+
+Conventions (docs/contact.md): x is the rolling direction, the contact moves over the rail in +x
+and the leading edge is at +x; y is lateral; z points out of the rail into the wheel. Tractions,
+forces and the spin moment are those exerted **on the wheel by the rail**; the pressure is ≥ 0 in
+compression. Creepages ξ = (v_wheel,x − v_rail,x)/V, η likewise, spin φ = (ω_wheel,z − ω_rail,z)/V
+(1/m); linear theory reads F_x = −G c² C11 ξ. SI units throughout.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from railcorr import _core
+from railcorr import _validation as v
+from railcorr.contact.theory import HertzContact, e_star, hertz_contact, shear_modulus
+from railcorr.errors import ConfigError
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: Margin of the automatic potential area over the Hertz ellipse (factor on the semi-axes). 1.3
+#: leaves room for non-Hertzian patches (irregularities of ~10 µm on a ~100 µm approach) without
+#: inflating N much (N grows with margin²).
+DEFAULT_MARGIN = 1.3
+#: Extra element sides added to the automatic sizes: the unknowns are the inner nodes (all six
+#: neighbours in the area), and a contact node next to the boundary is flagged as touching it.
+_EXTRA_ELEMENTS = 2.0
+
+__all__ = [
+    "DEFAULT_MARGIN",
+    "ContactMesh",
+    "Geometry",
+    "Irregularity",
+    "Material",
+    "NormalResult",
+    "PatchShape",
+    "PotentialArea",
+    "PotentialAreaError",
+    "RollingStep",
+    "TangentialResult",
+    "TransientRolling",
+    "hertz_for",
+    "solve_normal",
+    "solve_tangential",
+    "undeformed_distance",
+    "wear_depth",
+]
+
+
+class PotentialAreaError(ConfigError):
+    """The contact set reaches the edge of the potential area: the area must be enlarged."""
+
+    def __init__(self, area: PotentialArea) -> None:
+        super().__init__(
+            "mesh.half_length_m/half_width_m",
+            "the contact set reaches the edge of the potential contact area "
+            f"(half_length_m = {area.half_length_m:g}, half_width_m = {area.half_width_m:g}); "
+            "enlarge the potential area (or leave half_length_m/half_width_m out for the automatic "
+            "size from a Hertz estimate)",
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Parameter sets
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Material:
+    """Elastic constants of the wheel and the rail (identical: quasi-identity, paper §2.3).
+
+    youngs_modulus_Pa: E, Pa (> 0); poisson_ratio: ν in (0, 0.5).
+    """
+
+    youngs_modulus_Pa: float = 210e9
+    poisson_ratio: float = 0.3
+
+    def __post_init__(self) -> None:
+        v.positive("material.youngs_modulus_Pa", self.youngs_modulus_Pa)
+        v.in_range(
+            "material.poisson_ratio", self.poisson_ratio, 0.0, 0.5, low_open=True, high_open=True
+        )
+
+    @property
+    def shear_modulus_Pa(self) -> float:
+        """Combined shear modulus G = E/(2(1 + ν)), Pa."""
+        return shear_modulus(self.youngs_modulus_Pa, self.poisson_ratio)
+
+    @property
+    def e_star_Pa(self) -> float:
+        """Contact modulus E* = E/(2(1 − ν²)), Pa (Johnson eq. 3.39, identical bodies)."""
+        return e_star(self.youngs_modulus_Pa, self.poisson_ratio)
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Combined radii of curvature of the undeformed surfaces, m (> 0).
+
+    h(x, y) = x²/(2 Rx) + y²/(2 Ry) (+ irregularity) − approach (issue §4).
+    """
+
+    curvature_radius_x_m: float
+    curvature_radius_y_m: float
+
+    def __post_init__(self) -> None:
+        v.positive("geometry.curvature_radius_x_m", self.curvature_radius_x_m)
+        v.positive("geometry.curvature_radius_y_m", self.curvature_radius_y_m)
+
+
+@dataclass(frozen=True)
+class Irregularity:
+    """A sinusoid along x added to the undeformed distance: z(x) = A sin(2πx/λ + φ), m.
+
+    A positive z increases the distance between the bodies (a hollow in the rail). x = 0 is the
+    centre of the potential area at travelled distance 0; in transient rolling the contact has
+    moved by s over the rail, and the rail's irregularity under the patch is z(x + s).
+    """
+
+    wavelength_m: float
+    amplitude_m: float
+    phase_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        v.positive("irregularity.wavelength_m", self.wavelength_m)
+        v.non_negative("irregularity.amplitude_m", self.amplitude_m)
+        v.as_float("irregularity.phase_deg", self.phase_deg)
+
+    def height(self, x: ArrayLike, distance_m: float = 0.0) -> FloatArray:
+        """z(x + s) in m at the contact-frame abscissae x (m) after a travelled distance s (m)."""
+        xs = np.asarray(x, dtype=float) + distance_m
+        arg = 2.0 * math.pi * xs / self.wavelength_m + math.radians(self.phase_deg)
+        return np.asarray(self.amplitude_m * np.sin(arg), dtype=float)
+
+
+def undeformed_distance(
+    x: ArrayLike,
+    y: ArrayLike,
+    geometry: Geometry,
+    irregularity: Irregularity | None = None,
+    distance_m: float = 0.0,
+) -> FloatArray:
+    """Undeformed distance without the approach, h = x²/(2Rx) + y²/(2Ry) + z(x + s), m."""
+    xa = np.asarray(x, dtype=float)
+    ya = np.asarray(y, dtype=float)
+    h = xa**2 / (2.0 * geometry.curvature_radius_x_m) + ya**2 / (
+        2.0 * geometry.curvature_radius_y_m
+    )
+    if irregularity is not None:
+        h = h + irregularity.height(xa, distance_m)
+    return np.ascontiguousarray(h, dtype=float)
+
+
+@dataclass(frozen=True)
+class PotentialArea:
+    """Hexagonal potential contact area: |y| ≤ half_width_m, |x| + |y|/√3 ≤ half_length_m (m),
+    tiled by equilateral triangles of side ``element_size_m`` (m)."""
+
+    element_size_m: float
+    half_length_m: float
+    half_width_m: float
+
+    def __post_init__(self) -> None:
+        l_e = v.positive("mesh.element_size_m", self.element_size_m)
+        hl = v.positive("mesh.half_length_m", self.half_length_m)
+        hw = v.positive("mesh.half_width_m", self.half_width_m)
+        # at least one inner node needs a full hexagon of neighbours around the centre
+        if hl < 2.0 * l_e:
+            raise ConfigError(
+                "mesh.half_length_m", f"must be >= 2 element sizes ({2 * l_e:g} m), got {hl!r}"
+            )
+        if hw < math.sqrt(3.0) * l_e:
+            raise ConfigError(
+                "mesh.half_width_m",
+                f"must be >= sqrt(3) element sizes ({math.sqrt(3) * l_e:g} m), got {hw!r}",
+            )
+
+    @classmethod
+    def around_ellipse(
+        cls,
+        element_size_m: float,
+        semi_axis_x_m: float,
+        semi_axis_y_m: float,
+        margin: float = DEFAULT_MARGIN,
+    ) -> PotentialArea:
+        """The smallest hexagon holding the ellipse (a, b) scaled by ``margin``, plus 2 elements.
+
+        The ellipse x²/a² + y²/b² ≤ 1 lies in |x| + |y|/√3 ≤ L iff L ≥ √(a² + b²/3) (the maximum
+        of x + y/√3 on the ellipse), and in |y| ≤ W iff W ≥ b.
+        """
+        l_e = v.positive("mesh.element_size_m", element_size_m)
+        m = v.in_range("mesh.margin", margin, 1.0, 10.0)
+        a = v.positive("semi_axis_x_m", semi_axis_x_m)
+        b = v.positive("semi_axis_y_m", semi_axis_y_m)
+        half_length = math.sqrt(a * a + b * b / 3.0) * m + _EXTRA_ELEMENTS * l_e
+        half_width = b * m + _EXTRA_ELEMENTS * l_e
+        return cls(l_e, half_length, half_width)
+
+    @classmethod
+    def from_hertz(
+        cls, element_size_m: float, hertz: HertzContact, margin: float = DEFAULT_MARGIN
+    ) -> PotentialArea:
+        """Potential area around a Hertz ellipse (see :meth:`around_ellipse`)."""
+        return cls.around_ellipse(
+            element_size_m, hertz.semi_axis_x_m, hertz.semi_axis_y_m, margin=margin
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Mesh
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
+class _Lattice:
+    """All nodes of the area (inner first, then boundary) and its triangles, for patches/plots."""
+
+    x: FloatArray  # (Na,) m
+    y: FloatArray
+    triangles: NDArray[np.intp]  # (M, 3) indices into x, y
+    neighbours: NDArray[np.intp]  # (Na, 6) index of the neighbour in each lattice direction, -1
+
+
+class ContactMesh:
+    """The potential area on the lattice with its influence tables (wraps ``_core.ContactKernel``).
+
+    Lattice (``_core.pyi``): node (i, j) at x = (i + j/2) l, y = j (√3/2) l. The influence tables
+    are built once here (paper eq. 4).
+    """
+
+    def __init__(self, area: PotentialArea, material: Material) -> None:
+        self.area = area
+        self.material = material
+        t0 = time.perf_counter()
+        self.kernel = _core.ContactKernel(
+            area.element_size_m,
+            area.half_length_m,
+            area.half_width_m,
+            material.youngs_modulus_Pa,
+            material.poisson_ratio,
+        )
+        #: wall time of the set-up (influence tables) measured from Python, s
+        self.setup_time_s = time.perf_counter() - t0
+        k = self.kernel
+        self.n_nodes: int = int(k.n_nodes)
+        self.node_area_m2: float = float(k.node_area_m2)
+        self.x: FloatArray = np.asarray(k.node_x, dtype=float)
+        self.y: FloatArray = np.asarray(k.node_y, dtype=float)
+        self.boundary_x: FloatArray = np.asarray(k.boundary_x, dtype=float)
+        self.boundary_y: FloatArray = np.asarray(k.boundary_y, dtype=float)
+
+    @property
+    def element_size_m(self) -> float:
+        """Side l of the triangles, m."""
+        return self.area.element_size_m
+
+    def __repr__(self) -> str:
+        a = self.area
+        return (
+            f"ContactMesh(N={self.n_nodes}, element_size_m={a.element_size_m:g}, "
+            f"half_length_m={a.half_length_m:g}, half_width_m={a.half_width_m:g})"
+        )
+
+    def undeformed_distance(
+        self,
+        geometry: Geometry,
+        irregularity: Irregularity | None = None,
+        distance_m: float = 0.0,
+    ) -> FloatArray:
+        """h at the inner nodes for ``geometry`` (+ ``irregularity`` after travelling s), m."""
+        return undeformed_distance(self.x, self.y, geometry, irregularity, distance_m)
+
+    @cached_property
+    def lattice(self) -> _Lattice:
+        """All nodes (inner, then boundary) with lattice triangles and neighbour table."""
+        l_e = self.element_size_m
+        row = math.sqrt(3.0) / 2.0 * l_e
+        xa = np.concatenate([self.x, self.boundary_x])
+        ya = np.concatenate([self.y, self.boundary_y])
+        j = np.rint(ya / row).astype(np.intp)
+        i = np.rint(xa / l_e - 0.5 * j).astype(np.intp)
+        # the lattice of _core.pyi: every node at ((i + j/2) l, j √3/2 l) — checked, not assumed
+        off = np.hypot(xa - (i + 0.5 * j) * l_e, ya - j * row)
+        if off.size and float(off.max()) > 1e-6 * l_e:
+            raise RuntimeError(
+                f"kernel nodes are off the documented lattice by {float(off.max()):.3e} m"
+            )
+        i0, j0 = int(i.min()), int(j.min())
+        ni, nj = int(i.max()) - i0 + 1, int(j.max()) - j0 + 1
+        grid = np.full((ni + 2, nj + 2), -1, dtype=np.intp)  # padded by one on each side
+        grid[i - i0 + 1, j - j0 + 1] = np.arange(xa.size)
+        mi, mj = np.meshgrid(np.arange(1, ni + 1), np.arange(1, nj + 1), indexing="ij")
+        ci, cj = mi.ravel(), mj.ravel()
+        up = np.stack([grid[ci, cj], grid[ci + 1, cj], grid[ci, cj + 1]], axis=1)
+        down = np.stack([grid[ci + 1, cj], grid[ci + 1, cj + 1], grid[ci, cj + 1]], axis=1)
+        tri = np.concatenate([up, down])
+        tri = tri[(tri >= 0).all(axis=1)]
+        gi, gj = i - i0 + 1, j - j0 + 1
+        offsets = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1))
+        nb = np.stack(
+            [grid[np.clip(gi + di, 0, ni + 1), np.clip(gj + dj, 0, nj + 1)] for di, dj in offsets],
+            axis=1,
+        )
+        return _Lattice(x=xa, y=ya, triangles=tri, neighbours=nb)
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PatchShape:
+    """The contact patch with its edge interpolated between nodes (see :func:`_patch_shape`)."""
+
+    area_m2: float
+    half_length_m: float  # half the x extent of the patch, m
+    half_width_m: float  # half the y extent, m
+    n_patches: int  # connected groups of contact nodes (lattice neighbours)
+
+
+def _level_function(mesh: ContactMesh, pressure: FloatArray, contact: BoolArray) -> FloatArray:
+    """A level function f on all nodes whose zero set is the interpolated patch edge.
+
+    Inside f = (p/p_max)²: for a Hertz-like field p² is linear across the edge (p ∝ √distance),
+    so its linear interpolation locates the edge to O(l²). Outside, f is the linear extrapolation
+    of p² along each lattice line from the two nearest contact nodes (2 f_I − f_K), averaged over
+    the directions that reach the patch and clipped below zero (the node is known to be outside).
+    """
+    lat = mesh.lattice
+    n_all = lat.x.size
+    f = np.full(n_all, -1.0)
+    pmax = float(pressure.max()) if pressure.size else 0.0
+    if pmax <= 0.0:
+        return f
+    f_in = np.zeros(n_all)
+    f_in[: pressure.size] = (pressure / pmax) ** 2
+    inside = np.zeros(n_all, dtype=bool)
+    inside[: pressure.size] = contact
+    f[inside] = f_in[inside]
+    nb = lat.neighbours  # (Na, 6): -1 = no node
+    outside = ~inside
+    est_sum = np.zeros(n_all)
+    est_cnt = np.zeros(n_all)
+    for d in range(6):
+        first = nb[:, d]
+        ok1 = (first >= 0) & outside
+        first_c = np.where(ok1, first, 0)
+        ok1 &= inside[first_c]
+        second = np.where(ok1, nb[first_c, d], -1)
+        ok2 = ok1 & (second >= 0)
+        second_c = np.where(ok2, second, 0)
+        ok2 &= inside[second_c]
+        est = np.where(ok2, 2.0 * f[first_c] - f[second_c], -f[first_c])
+        est_sum += np.where(ok1, est, 0.0)
+        est_cnt += ok1
+    near = outside & (est_cnt > 0)
+    f[near] = np.minimum(est_sum[near] / est_cnt[near], -1e-12)
+    return f
+
+
+def _patch_shape(mesh: ContactMesh, pressure: FloatArray, contact: BoolArray) -> PatchShape:
+    """Area and extent of the region f > 0, f linear on each lattice triangle (exact for linear f).
+
+    A triangle with one vertex a inside and b, c outside contributes A·t_ab·t_ac with
+    t = f_a/(f_a − f_b); with one vertex a outside, A·(1 − t_ab t_ac). The extent is taken over the
+    edge crossings and the contact nodes.
+    """
+    if not contact.any():
+        return PatchShape(0.0, 0.0, 0.0, 0)
+    lat = mesh.lattice
+    f = _level_function(mesh, pressure, contact)
+    tri = lat.triangles
+    ft = f[tri]
+    pos = ft > 0.0
+    npos = pos.sum(axis=1)
+    area_tri = math.sqrt(3.0) / 4.0 * mesh.element_size_m**2
+    area = area_tri * float((npos == 3).sum())
+    for target in (1, 2):
+        sel = npos == target
+        if not sel.any():
+            continue
+        fs = ft[sel]
+        # the odd vertex: the positive one when one is positive, the negative one when two are
+        odd = np.argmax(pos[sel] if target == 1 else ~pos[sel], axis=1)
+        fa = np.take_along_axis(fs, odd[:, None], axis=1)[:, 0]
+        fb = np.take_along_axis(fs, ((odd + 1) % 3)[:, None], axis=1)[:, 0]
+        fc = np.take_along_axis(fs, ((odd + 2) % 3)[:, None], axis=1)[:, 0]
+        frac = (fa / (fa - fb)) * (fa / (fa - fc))
+        area += area_tri * float(frac.sum() if target == 1 else (1.0 - frac).sum())
+    # edge crossings: on every lattice edge with a sign change, the zero of the linear f
+    edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    fe = f[edges]
+    cross = (fe[:, 0] > 0.0) != (fe[:, 1] > 0.0)
+    e = edges[cross]
+    t = fe[cross, 0] / (fe[cross, 0] - fe[cross, 1])
+    px = np.concatenate([lat.x[e[:, 0]] + t * (lat.x[e[:, 1]] - lat.x[e[:, 0]]), mesh.x[contact]])
+    py = np.concatenate([lat.y[e[:, 0]] + t * (lat.y[e[:, 1]] - lat.y[e[:, 0]]), mesh.y[contact]])
+    return PatchShape(
+        area_m2=area,
+        half_length_m=0.5 * float(px.max() - px.min()),
+        half_width_m=0.5 * float(py.max() - py.min()),
+        n_patches=_count_patches(mesh, contact),
+    )
+
+
+def _count_patches(mesh: ContactMesh, contact: BoolArray) -> int:
+    """Connected groups of contact nodes under lattice adjacency (scipy's connected components)."""
+    nb = mesh.lattice.neighbours[: contact.size]
+    src = np.repeat(np.arange(contact.size), 6)
+    dst = nb.ravel()
+    ok = (dst >= 0) & (dst < contact.size)
+    src, dst = src[ok], dst[ok]
+    keep = contact[src] & contact[dst]
+    idx = np.flatnonzero(contact)
+    remap = np.full(contact.size, -1, dtype=np.intp)
+    remap[idx] = np.arange(idx.size)
+    graph = sparse.coo_matrix(
+        (np.ones(int(keep.sum())), (remap[src[keep]], remap[dst[keep]])),
+        shape=(idx.size, idx.size),
+    )
+    n, _ = csgraph.connected_components(graph, directed=False)
+    return int(n)
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
+class NormalResult:
+    """Solution of the normal problem (paper eqs 5–7, 12) at the inner nodes of ``mesh``.
+
+    pressure_Pa (N,) ≥ 0; contact (N,) bool; gap_m (N,) deformed distance e (≥ 0 outside, ~0 in
+    contact); approach_m; normal_force_N (eq 12); max_pressure_Pa; node_contact_area_m2 (node
+    count × √3/2 l²); iterations; residual (the kernel's dimensionless complementarity residual,
+    max |min(p, e/D_self)|/max p); solve_time_s (wall time of the kernel call, s).
+    """
+
+    mesh: ContactMesh = field(repr=False)
+    pressure_Pa: FloatArray
+    contact: BoolArray
+    gap_m: FloatArray
+    approach_m: float
+    normal_force_N: float
+    max_pressure_Pa: float
+    node_contact_area_m2: float
+    iterations: int
+    residual: float
+    touches_boundary: bool
+    solve_time_s: float
+
+    @cached_property
+    def patch(self) -> PatchShape:
+        """Area and extent of the patch with its edge interpolated (second order in l)."""
+        return _patch_shape(self.mesh, self.pressure_Pa, self.contact)
+
+    @property
+    def contact_area_m2(self) -> float:
+        """Contact area with the patch edge interpolated between nodes, m²."""
+        return self.patch.area_m2
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
+class TangentialResult:
+    """Solution of one transient step, or of steady rolling (paper eqs 8–11).
+
+    traction_x_Pa, traction_y_Pa (N,) on the wheel; slip_x_m, slip_y_m (N,) local shift S over the
+    step (eq 8; steady: over a rolling distance l); stick (N,) bool; force_x_N, force_y_N,
+    spin_moment_Nm (M_z = Σ A (x p_y − y p_x)); stick_fraction; iterations; residual
+    (dimensionless, see ``_core.pyi``); solve_time_s.
+    """
+
+    traction_x_Pa: FloatArray
+    traction_y_Pa: FloatArray
+    slip_x_m: FloatArray
+    slip_y_m: FloatArray
+    stick: BoolArray
+    force_x_N: float
+    force_y_N: float
+    spin_moment_Nm: float
+    stick_fraction: float
+    iterations: int
+    residual: float
+    solve_time_s: float
+
+    @property
+    def slip_m(self) -> FloatArray:
+        """|S| per node, m."""
+        return np.asarray(np.hypot(self.slip_x_m, self.slip_y_m), dtype=float)
+
+    @property
+    def traction_Pa(self) -> FloatArray:
+        """|p_t| per node, Pa."""
+        return np.asarray(np.hypot(self.traction_x_Pa, self.traction_y_Pa), dtype=float)
+
+
+# --------------------------------------------------------------------------------------------
+# Solvers
+# --------------------------------------------------------------------------------------------
+def _vector(name: str, value: ArrayLike, n: int) -> FloatArray:
+    arr = np.ascontiguousarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ConfigError(name, f"expected an array of shape ({n},), got shape {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ConfigError(name, "contains NaN or infinite values")
+    return arr
+
+
+def _normal_from_core(mesh: ContactMesh, sol: Any, elapsed: float) -> NormalResult:
+    return NormalResult(
+        mesh=mesh,
+        pressure_Pa=sol.pressure,
+        contact=sol.contact,
+        gap_m=sol.gap,
+        approach_m=float(sol.approach_m),
+        normal_force_N=float(sol.normal_force_N),
+        max_pressure_Pa=float(sol.max_pressure_Pa),
+        node_contact_area_m2=float(sol.contact_area_m2),
+        iterations=int(sol.iterations),
+        residual=float(sol.residual),
+        touches_boundary=bool(sol.touches_boundary),
+        solve_time_s=elapsed,
+    )
+
+
+def solve_normal(
+    mesh: ContactMesh,
+    h: ArrayLike,
+    *,
+    approach_m: float | None = None,
+    normal_force_N: float | None = None,
+    initial: NormalResult | ArrayLike | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 1000,
+    allow_boundary_contact: bool = False,
+) -> NormalResult:
+    """Normal contact problem (eqs 5–7): e = D33 p + h − δ ≥ 0, p ≥ 0, p e = 0; Fn by eq 12.
+
+    ``h`` (N,) is the undeformed distance at the inner nodes without the approach, m. Exactly one
+    of ``approach_m`` (δ, m) and ``normal_force_N`` (N; δ is then found). ``initial`` warm-starts
+    the iteration (a previous result or a pressure array, Pa). No contact → zero pressure. Raises
+    :class:`PotentialAreaError` when the contact set reaches the edge of the potential area (unless
+    ``allow_boundary_contact``) and :class:`~railcorr.errors.ConvergenceError` without convergence.
+    """
+    if (approach_m is None) == (normal_force_N is None):
+        raise ConfigError(
+            "load",
+            "give exactly one of normal_force_N and approach_m (got "
+            f"normal_force_N={normal_force_N!r}, approach_m={approach_m!r})",
+        )
+    if approach_m is not None:
+        approach_m = v.as_float("approach_m", approach_m)
+    if normal_force_N is not None:
+        normal_force_N = v.non_negative("normal_force_N", normal_force_N)
+    hv = _vector("h", h, mesh.n_nodes)
+    p0: FloatArray | None = None
+    if isinstance(initial, NormalResult):
+        p0 = initial.pressure_Pa
+    elif initial is not None:
+        p0 = _vector("initial_pressure", initial, mesh.n_nodes)
+    t0 = time.perf_counter()
+    sol = mesh.kernel.solve_normal(
+        hv,
+        approach_m=approach_m,
+        normal_force_N=normal_force_N,
+        initial_pressure=p0,
+        tol=tol,
+        max_iter=max_iter,
+    )
+    res = _normal_from_core(mesh, sol, time.perf_counter() - t0)
+    if res.touches_boundary and not allow_boundary_contact:
+        raise PotentialAreaError(mesh.area)
+    return res
+
+
+def _tangential_from_core(sol: Any, elapsed: float) -> TangentialResult:
+    return TangentialResult(
+        traction_x_Pa=sol.traction_x,
+        traction_y_Pa=sol.traction_y,
+        slip_x_m=sol.slip_x,
+        slip_y_m=sol.slip_y,
+        stick=sol.stick,
+        force_x_N=float(sol.force_x_N),
+        force_y_N=float(sol.force_y_N),
+        spin_moment_Nm=float(sol.spin_moment_Nm),
+        stick_fraction=float(sol.stick_fraction),
+        iterations=int(sol.iterations),
+        residual=float(sol.residual),
+        solve_time_s=elapsed,
+    )
+
+
+def solve_tangential(
+    mesh: ContactMesh,
+    normal: NormalResult | ArrayLike,
+    *,
+    friction: float,
+    creepage_x: float = 0.0,
+    creepage_y: float = 0.0,
+    spin_per_m: float = 0.0,
+    steady: bool = False,
+    previous: TangentialResult | None = None,
+    initial: TangentialResult | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 1000,
+) -> TangentialResult:
+    """Tangential problem (eqs 8–11) for the pressure of ``normal`` (a result or an (N,) array).
+
+    Transient (``steady=False``): one step of Δx = l with rigid shift W = Δx(ξ − yφ, η + xφ)
+    (eq 9); ``previous`` holds the tractions of the previous step (None: start from rest), which
+    the kernel carries one node towards −x with the material to form u′ (eq 8). Steady
+    (``steady=True``): the stationary limit of those steps. Coulomb friction μ = ``friction``
+    (> 0). ``initial`` warm-starts the iteration.
+    """
+    mu = v.positive("friction", friction)
+    cx = v.as_float("creepage_x", creepage_x)
+    cy = v.as_float("creepage_y", creepage_y)
+    sp = v.as_float("spin_per_m", spin_per_m)
+    if isinstance(normal, NormalResult):
+        p = normal.pressure_Pa
+    else:
+        p = _vector("pressure", normal, mesh.n_nodes)
+    prev_x = prev_y = init_x = init_y = None
+    if previous is not None and not steady:
+        prev_x, prev_y = previous.traction_x_Pa, previous.traction_y_Pa
+    if initial is not None:
+        init_x, init_y = initial.traction_x_Pa, initial.traction_y_Pa
+    t0 = time.perf_counter()
+    sol = mesh.kernel.solve_tangential(
+        p,
+        creepage_x=cx,
+        creepage_y=cy,
+        spin_per_m=sp,
+        friction=mu,
+        previous_tx=prev_x,
+        previous_ty=prev_y,
+        steady=bool(steady),
+        initial_tx=init_x,
+        initial_ty=init_y,
+        tol=tol,
+        max_iter=max_iter,
+    )
+    return _tangential_from_core(sol, time.perf_counter() - t0)
+
+
+def wear_depth(
+    normal: NormalResult,
+    tangential: TangentialResult,
+    wear_coefficient: float = 1.09e-4,
+    hardness_Pa: float = 3.2e9,
+) -> FloatArray:
+    """Archard wear depth per node for the step, Δz_I = (k_w/H) p_I |S_I| (paper eq 18), m.
+
+    Defaults are the paper's (§3.1): k_w = 1.09e-4, H = 3.2 GPa.
+    """
+    kw = v.positive("wear_coefficient", wear_coefficient)
+    hv = v.positive("hardness_Pa", hardness_Pa)
+    return np.asarray(
+        _core.archard_wear(normal.pressure_Pa, tangential.slip_x_m, tangential.slip_y_m, kw, hv),
+        dtype=float,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Transient rolling
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)  # arrays inside: compare fields explicitly
+class RollingStep:
+    """One step of transient rolling: its index (1-based), the travelled distance s = step·l (m)
+    at the end of the step, and the normal and tangential solutions there."""
+
+    step: int
+    distance_m: float
+    normal: NormalResult
+    tangential: TangentialResult
+
+    def wear_depth_m(
+        self, wear_coefficient: float = 1.09e-4, hardness_Pa: float = 3.2e9
+    ) -> FloatArray:
+        """Archard wear depth per node over this step (eq 18), m; see :func:`wear_depth`."""
+        return wear_depth(self.normal, self.tangential, wear_coefficient, hardness_Pa)
+
+
+class TransientRolling:
+    """Non-steady rolling, one element side l per step (Δx = l, Δt = l/V; paper eqs 8–11).
+
+    Carries the state from one step to the next: the tractions of the previous step (u′ of eq 8,
+    moved with the material by the kernel) and the previous pressure as the warm start of the
+    normal problem. The first step starts from rest (zero tractions). Each step solves the normal
+    problem for the given h and load, then the tangential one.
+    """
+
+    def __init__(
+        self,
+        mesh: ContactMesh,
+        *,
+        friction: float,
+        tol: float = 1e-10,
+        max_iter: int = 1000,
+    ) -> None:
+        self.mesh = mesh
+        self.friction = v.positive("friction", friction)
+        self.tol = v.positive("tol", tol)
+        self.max_iter = v.integer("max_iter", max_iter, minimum=1)
+        self._normal: NormalResult | None = None
+        self._tangential: TangentialResult | None = None
+        self._step = 0
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken since the start (or the last :meth:`reset`)."""
+        return self._step
+
+    @property
+    def distance_m(self) -> float:
+        """Distance rolled since the start, m."""
+        return self._step * self.mesh.element_size_m
+
+    @property
+    def last(self) -> RollingStep | None:
+        """The latest step, or None before the first."""
+        if self._normal is None or self._tangential is None:
+            return None
+        return RollingStep(self._step, self.distance_m, self._normal, self._tangential)
+
+    def reset(self) -> None:
+        """Back to rest: zero tractions, no warm start."""
+        self._normal = None
+        self._tangential = None
+        self._step = 0
+
+    def step(
+        self,
+        h: ArrayLike,
+        *,
+        normal_force_N: float | None = None,
+        approach_m: float | None = None,
+        creepage_x: float = 0.0,
+        creepage_y: float = 0.0,
+        spin_per_m: float = 0.0,
+    ) -> RollingStep:
+        """Advance by one element side: normal problem for ``h`` (m) and the load, then the
+        tangential step with the creepages (ξ, η dimensionless; φ in 1/m).
+
+        The hot path of the corrugation simulation (~36 000 calls per passage): the kernel is
+        called directly, since it validates its arguments itself (array lengths, NaN, exactly one
+        of force and approach — raising ConfigError naming them); the parameters fixed for the
+        run (μ, tol, max_iter) were validated once in the constructor.
+        """
+        kern = self.mesh.kernel
+        prev_n, prev_t = self._normal, self._tangential
+        t0 = time.perf_counter()
+        ns = kern.solve_normal(
+            np.ascontiguousarray(h, dtype=float),
+            approach_m=approach_m,
+            normal_force_N=normal_force_N,
+            initial_pressure=None if prev_n is None else prev_n.pressure_Pa,
+            tol=self.tol,
+            max_iter=self.max_iter,
+        )
+        t1 = time.perf_counter()
+        normal = _normal_from_core(self.mesh, ns, t1 - t0)
+        if normal.touches_boundary:
+            raise PotentialAreaError(self.mesh.area)
+        ts = kern.solve_tangential(
+            normal.pressure_Pa,
+            creepage_x=creepage_x,
+            creepage_y=creepage_y,
+            spin_per_m=spin_per_m,
+            friction=self.friction,
+            previous_tx=None if prev_t is None else prev_t.traction_x_Pa,
+            previous_ty=None if prev_t is None else prev_t.traction_y_Pa,
+            tol=self.tol,
+            max_iter=self.max_iter,
+        )
+        tang = _tangential_from_core(ts, time.perf_counter() - t1)
+        self._normal, self._tangential = normal, tang
+        self._step += 1
+        return RollingStep(self._step, self.distance_m, normal, tang)
+
+
+def hertz_for(
+    geometry: Geometry,
+    material: Material,
+    *,
+    normal_force_N: float | None = None,
+    approach_m: float | None = None,
+) -> HertzContact:
+    """Hertz's solution for ``geometry`` and ``material`` (see :func:`theory.hertz_contact`)."""
+    return hertz_contact(
+        geometry.curvature_radius_x_m,
+        geometry.curvature_radius_y_m,
+        material.youngs_modulus_Pa,
+        material.poisson_ratio,
+        normal_force_N=normal_force_N,
+        approach_m=approach_m,
+    )
