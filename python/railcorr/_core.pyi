@@ -1,3 +1,194 @@
-"""Type stubs of the compiled contact kernel ``railcorr._core`` (Rust, PyO3)."""
+"""Type stubs of the compiled contact kernel ``railcorr._core`` (Rust, PyO3).
+
+The contract between the Rust kernel and ``railcorr.contact`` (see docs/contact-kernel.md).
+
+Conventions
+-----------
+* Contact frame: x = rolling direction (the contact moves over the rail in +x, material flows
+  through the patch in -x, the leading edge is at +x), y lateral, z normal (out of the rail into
+  the wheel). x = 0, y = 0 is the centre of the potential area.
+* Tractions p_x, p_y and the forces F_x, F_y, M_z are those exerted on the wheel (body 1) by the
+  rail; the pressure p_z >= 0 is compressive.
+* Creepages: xi = (v_wheel,x - v_rail,x)/V, eta likewise in y, spin phi = (w_wheel,z - w_rail,z)/V
+  (1/m). Linear theory then reads F_x = -G c^2 C11 xi. Rigid shift per step (eq 9):
+  W_x = dx (xi - y phi), W_y = dx (eta + x phi); local shift (eq 8) S = W + u - u';
+  in slip p_t = -mu p_z S/|S| (eq 11).
+* Lattice: equilateral triangles of side l = element_size_m, node (i, j) at
+  x = (i + j/2) l, y = j (sqrt(3)/2) l; a transient step moves the contact by exactly one side l.
+
+Errors: invalid arguments raise ``railcorr.errors.ConfigError`` naming the argument; a solver that
+does not converge raises ``railcorr.errors.ConvergenceError``.
+"""
+
+import numpy as np
+import numpy.typing as npt
 
 __version__: str
+
+class NormalSolution:
+    """Solution of the normal contact problem (eqs 5-7)."""
+
+    @property
+    def pressure(self) -> npt.NDArray[np.float64]:
+        """(N,) normal pressure at the inner nodes, Pa (>= 0)."""
+    @property
+    def contact(self) -> npt.NDArray[np.bool_]:
+        """(N,) bool, node in contact (p > 0)."""
+    @property
+    def gap(self) -> npt.NDArray[np.float64]:
+        """(N,) deformed distance e = D33 p + h - approach, m (>= 0 outside, ~0 inside contact)."""
+    @property
+    def approach_m(self) -> float:
+        """Approach (rigid interpenetration) of the bodies, m."""
+    @property
+    def normal_force_N(self) -> float:
+        """Normal force, eq 12: node_area * sum(p), N."""
+    @property
+    def contact_area_m2(self) -> float:
+        """node_area * number of contact nodes, m^2."""
+    @property
+    def max_pressure_Pa(self) -> float:
+        """Largest nodal pressure, Pa."""
+    @property
+    def iterations(self) -> int:
+        """Iterations of the solver (Polonsky-Keer constrained conjugate gradients)."""
+    @property
+    def residual(self) -> float:
+        """Final complementarity residual, dimensionless:
+        max_I |min(p_I, e_I / D_self)| / max_I p_I (0 with no contact)."""
+    @property
+    def touches_boundary(self) -> bool:
+        """A contact node is adjacent to the boundary of the potential area (enlarge it)."""
+
+class TangentialSolution:
+    """One transient step (or steady rolling) of the tangential problem (eqs 8-11)."""
+
+    @property
+    def traction_x(self) -> npt.NDArray[np.float64]:
+        """(N,) tangential traction on the wheel in x, Pa."""
+    @property
+    def traction_y(self) -> npt.NDArray[np.float64]:
+        """(N,) tangential traction on the wheel in y, Pa."""
+    @property
+    def slip_x(self) -> npt.NDArray[np.float64]:
+        """(N,) local shift S_x (eq 8) over this step (steady: over a rolling distance l), m;
+        zero outside contact and in stick."""
+    @property
+    def slip_y(self) -> npt.NDArray[np.float64]:
+        """(N,) local shift S_y, m."""
+    @property
+    def stick(self) -> npt.NDArray[np.bool_]:
+        """(N,) bool, contact nodes in stick (|p_t| < mu p_z)."""
+    @property
+    def force_x_N(self) -> float:
+        """F_x = node_area * sum(p_x), N."""
+    @property
+    def force_y_N(self) -> float:
+        """F_y = node_area * sum(p_y), N."""
+    @property
+    def spin_moment_Nm(self) -> float:
+        """M_z = node_area * sum(x p_y - y p_x), N m."""
+    @property
+    def stick_fraction(self) -> float:
+        """Stick nodes / contact nodes (0 with no contact)."""
+    @property
+    def iterations(self) -> int:
+        """Gauss-Seidel sweeps (steady: summed over the pseudo-time steps)."""
+    @property
+    def residual(self) -> float:
+        """Final residual, dimensionless: max_I |p_I - Proj_{|q|<=mu p_zI}(p_I - S_I/D_self)|
+        / max_I (mu p_zI) (steady: the change of traction over the last step, same scale)."""
+
+class ContactKernel:
+    """Hexagonal potential area on the equilateral-triangle lattice with its influence tables.
+
+    Potential area: lattice nodes with |y| <= half_width_m and |x| + |y|/sqrt(3) <= half_length_m.
+    Unknowns are the inner nodes (all six neighbours inside the area); the other nodes of the
+    area are boundary nodes with zero traction.
+    """
+
+    element_size_m: float
+    half_length_m: float
+    half_width_m: float
+    youngs_modulus_Pa: float
+    poisson_ratio: float
+    shear_modulus_Pa: float
+    """G = E / (2 (1 + nu)) (combined modulus of two identical bodies, notes §3.1)."""
+    n_nodes: int
+    """N inner nodes (unknowns)."""
+    node_area_m2: float
+    """sqrt(3)/2 l^2: force = node_area * sum(p) (eq 12)."""
+    node_x: npt.NDArray[np.float64]
+    """(N,) m."""
+    node_y: npt.NDArray[np.float64]
+    """(N,) m."""
+    node_index: npt.NDArray[np.int64]
+    """(N, 2) lattice indices (i along x, j row) of each node."""
+    boundary_x: npt.NDArray[np.float64]
+    """(Nb,) boundary nodes of the area, m (for plots)."""
+    boundary_y: npt.NDArray[np.float64]
+    setup_time_s: float
+    """Wall time of the influence-table set-up, s (extension)."""
+
+    def __init__(
+        self,
+        element_size_m: float,
+        half_length_m: float,
+        half_width_m: float,
+        youngs_modulus_Pa: float,
+        poisson_ratio: float,
+    ) -> None: ...
+    def influence_matrix(self, i: int, j: int) -> npt.NDArray[np.float64]:
+        """Dense (N, N) block D_{I i, J j}, m/Pa: displacement difference at node I, direction i,
+        due to a unit-height pyramid at node J, direction j; i, j in {1, 2, 3}. Tests only."""
+    def influence_offset(self, i: int, j: int, dx_m: float, dy_m: float) -> float:
+        """The same coefficient for an arbitrary offset (field point minus load node), m/Pa."""
+    def solve_normal(
+        self,
+        h: npt.NDArray[np.float64],
+        *,
+        approach_m: float | None = None,
+        normal_force_N: float | None = None,
+        initial_pressure: npt.NDArray[np.float64] | None = None,
+        tol: float = 1e-10,
+        max_iter: int = 1000,
+    ) -> NormalSolution:
+        """Normal problem (eqs 5-7): e = D33 p + h - approach, p >= 0, e >= 0, p e = 0.
+
+        h: (N,) undeformed distance at the nodes without the approach, m. Exactly one of
+        approach_m / normal_force_N. initial_pressure: warm start (e.g. the previous step).
+        No contact gives zero pressure, not an error.
+        """
+    def solve_tangential(
+        self,
+        pressure: npt.NDArray[np.float64],
+        *,
+        creepage_x: float,
+        creepage_y: float,
+        spin_per_m: float,
+        friction: float,
+        previous_tx: npt.NDArray[np.float64] | None = None,
+        previous_ty: npt.NDArray[np.float64] | None = None,
+        steady: bool = False,
+        initial_tx: npt.NDArray[np.float64] | None = None,
+        initial_ty: npt.NDArray[np.float64] | None = None,
+        tol: float = 1e-10,
+        max_iter: int = 1000,
+    ) -> TangentialSolution:
+        """Tangential problem (eqs 8-11).
+
+        steady=False: one transient step of dx = element_size_m; previous_t* are the tractions of
+        the previous step at the same node numbering (None = from rest); the kernel carries them
+        one node towards -x with the material to form u'. steady=True: steady rolling as the
+        stationary limit of transient steps; previous_* ignored. initial_t*: warm start
+        (default: previous_t*, or zero).
+        """
+
+def archard_wear(
+    pressure: npt.NDArray[np.float64],
+    slip_x: npt.NDArray[np.float64],
+    slip_y: npt.NDArray[np.float64],
+    wear_coefficient: float,
+    hardness_Pa: float,
+) -> npt.NDArray[np.float64]:
+    """Eq 18: dz_I = (k_w / H) p_I |S_I|, m per node for the step."""

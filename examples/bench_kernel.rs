@@ -1,0 +1,114 @@
+//! Benchmark of the contact kernel (pure Rust, one thread): influence set-up and warm-started
+//! transient rolling steps (normal + tangential) on the paper's wheel/rail case.
+//!
+//! `cargo run --release --example bench_kernel [steps] [tol] [sizes_mm, e.g. 1,0.5,0.25] [passes]`
+//!
+//! For each element size the step loop alternates between passes (same machine load):
+//! `tables` (the default: lattice-table products, AVX2+FMA build where the CPU has it),
+//! `dense` (tangential blocks gathered into dense contact-set matrices) and `generic` (tables,
+//! without the AVX2+FMA build).
+//!
+//! Each step moves the contact by one element over a rail with a 10 µm, 40 mm sinusoidal
+//! irregularity (so every step is a new normal and tangential problem), warm-starting the normal
+//! problem from the previous pressure and the tangential one from the previous tractions, after
+//! a steady start. Prints N, contact nodes, iterations and the median step time.
+use railcorr::{solve_normal, solve_steady, solve_transient, Kernel, NormalLoad, Rolling};
+use std::time::Instant;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let steps: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(40);
+    let tol: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1e-10);
+    let (rx, ry, fnr) = (0.5, 0.3, 100e3);
+    let roll = Rolling {
+        creep_x: 0.002,
+        creep_y: 0.0,
+        spin: 0.0,
+        friction: 0.35,
+    };
+    println!("tol {tol:e}, {steps} steps; times: median ms per step");
+    println!("l_mm product N Nc setup_s normal_it tang_sweeps normal_ms tang_ms step_ms steady_sweeps steady_s");
+    let sizes: Vec<f64> = args
+        .get(3)
+        .map(|s| {
+            s.split(',')
+                .filter_map(|v| v.parse::<f64>().ok())
+                .map(|v| v * 1e-3)
+                .collect()
+        })
+        .unwrap_or_else(|| vec![1.0e-3, 0.5e-3, 0.25e-3]);
+    let passes: usize = args.get(4).and_then(|s| s.parse().ok()).unwrap_or(4);
+    for &l in &sizes {
+        let t0 = Instant::now();
+        let mut k = Kernel::new(l, 12e-3, 9e-3, 210e9, 0.3).unwrap();
+        let setup = t0.elapsed().as_secs_f64();
+        let default_dense = k.dense_max;
+        let simd = k.tables.avx2_fma;
+        for pass in 0..passes {
+            let product = ["tables", "dense", "generic"][pass % 3];
+            k.dense_max = if product == "dense" {
+                1200
+            } else {
+                default_dense
+            };
+            k.tables.avx2_fma = simd && product != "generic";
+            let m = &k.mesh;
+            let h_at = |shift: f64| -> Vec<f64> {
+                (0..m.n())
+                    .map(|q| {
+                        let (x, y) = (m.x[q], m.y[q]);
+                        x * x / (2.0 * rx)
+                            + y * y / (2.0 * ry)
+                            + 10e-6 * (2.0 * std::f64::consts::PI * (x + shift) / 0.04).sin()
+                    })
+                    .collect()
+            };
+            let n0 = solve_normal(&k, &h_at(0.0), NormalLoad::Force(fnr), None, tol, 2000).unwrap();
+            let t1 = Instant::now();
+            let st = solve_steady(&k, &n0.pressure, &roll, None, tol, 5000).unwrap();
+            let steady_s = t1.elapsed().as_secs_f64();
+            let (mut p, mut tx, mut ty) = (n0.pressure.clone(), st.tx.clone(), st.ty.clone());
+            let (mut tn, mut tt, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+            let (mut itn, mut itt) = (0usize, 0usize);
+            let mut nc = 0;
+            for s in 1..=steps {
+                let h = h_at(s as f64 * l);
+                let a = Instant::now();
+                let nr = solve_normal(&k, &h, NormalLoad::Force(fnr), Some(&p), tol, 2000).unwrap();
+                let b = Instant::now();
+                let tr =
+                    solve_transient(&k, &nr.pressure, &roll, Some((&tx, &ty)), None, tol, 5000)
+                        .unwrap();
+                let c = Instant::now();
+                tn.push((b - a).as_secs_f64() * 1e3);
+                tt.push((c - b).as_secs_f64() * 1e3);
+                ts.push((c - a).as_secs_f64() * 1e3);
+                itn += nr.iterations;
+                itt += tr.iterations;
+                nc = nr.contact.iter().filter(|&&c| c).count();
+                p = nr.pressure;
+                tx = tr.tx;
+                ty = tr.ty;
+            }
+            println!(
+                "{:.2} {product} {} {} {:.3} {:.1} {:.1} {:.3} {:.3} {:.3} {} {:.3}",
+                l * 1e3,
+                k.mesh.n(),
+                nc,
+                setup,
+                itn as f64 / steps as f64,
+                itt as f64 / steps as f64,
+                median(&mut tn),
+                median(&mut tt),
+                median(&mut ts),
+                st.iterations,
+                steady_s
+            );
+        }
+    }
+}

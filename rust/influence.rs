@@ -1,0 +1,735 @@
+//! Influence coefficients of pyramidal elements (paper eq 4) and their lattice tables.
+//!
+//! A unit pyramid at the origin is the piecewise-linear "hat" on the hexagon of the six lattice
+//! triangles around the node: height 1 at the node, 0 at its six neighbours. Its displacement
+//! difference at a field point P is ∫∫ A(P − q) λ(q) dA, with the Boussinesq–Cerruti kernels of
+//! two quasi-identical half-spaces (physics-notes §3.1, combined modulus G):
+//!
+//! * A33 = (1−ν)/(πG r)
+//! * A11 = [(1−ν) + ν cos²θ]/(πG r), A22 = [(1−ν) + ν sin²θ]/(πG r), A12 = ν cosθ sinθ/(πG r)
+//!
+//! (A13 = 0 for identical materials, so the normal and tangential problems decouple.)
+//!
+//! **Exact integration** (physics-notes §3.3): each of the six triangles is split into three
+//! signed sub-triangles with apex at P. In a sub-triangle (P, A, B) with far edge at distance h in
+//! direction θn, R(θ) = h / cos(θ − θn), and the load is linear, λ = λ_P + g·(q − P), so the
+//! radial integral is closed-form:
+//! ∫∫ f(θ)/r · λ dA = ∫ f(θ) [λ_P R(θ) + (g·e_θ) R(θ)²/2] dθ.
+//! The remaining θ-integrand is analytic on the interval, with its nearest poles at
+//! φ = θ − θn = ±π/2. It is integrated by 16-point Gauss–Legendre on panels whose half-width is at
+//! most a third of the distance of the panel centre to the pole (the Bernstein-ellipse parameter
+//! ρ ≥ 3 + √8, so the error is below ρ^−32 ≈ 1e-24 relative: machine precision). Degenerate
+//! sub-triangles (P on the line of an edge) have zero area and are skipped.
+//!
+//! **Lattice tables.** On the lattice every coefficient depends only on the index offset
+//! (Δi, Δj) = (i_I − i_J, j_I − j_J); one table per block (33, 11, 22, 12) over the offsets
+//! spanned by the area (Δi extended by one for the shifted coefficients of eq 8) is O(N) storage.
+//! Entries are stored with Δi *descending* inside a row of constant Δj, so that the coefficients
+//! of node I against a row of load nodes J (i_J ascending) are one contiguous slice: the product
+//! D·p is a sequence of contiguous dot products (see `docs/contact-kernel.md`).
+use crate::mesh::{position, Mesh};
+use std::f64::consts::PI;
+
+/// 16-point Gauss–Legendre nodes and weights on [−1, 1] (Newton on P16, done once per table).
+pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut x = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    for k in 0..n {
+        let mut z = (PI * (k as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 0.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, z);
+            for m in 2..=n {
+                let p2 = ((2 * m - 1) as f64 * z * p1 - (m - 1) as f64 * p0) / m as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            dp = n as f64 * (z * p1 - p0) / (z * z - 1.0);
+            let dz = p1 / dp;
+            z -= dz;
+            if dz.abs() < 1e-16 {
+                break;
+            }
+        }
+        x[k] = z;
+        w[k] = 2.0 / ((1.0 - z * z) * dp * dp);
+    }
+    (x, w)
+}
+
+/// Elastic constants and quadrature rule used by the coefficient integration.
+pub struct Integrator {
+    nu: f64,
+    scale: f64, // 1/(πG)
+    gx: Vec<f64>,
+    gw: Vec<f64>,
+    fx: Vec<f64>,
+    fw: Vec<f64>,
+}
+
+/// Distance, in element sides, from which the far-field rule is used.
+pub const FAR: f64 = 5.0;
+
+/// The four coefficient blocks [D33, D11, D22, D12] at one offset, m/Pa.
+pub type Coeffs = [f64; 4];
+
+impl Integrator {
+    pub fn new(shear_modulus: f64, nu: f64) -> Self {
+        let (gx, gw) = gauss_legendre(16);
+        let (fx, fw) = gauss_legendre(16);
+        Integrator {
+            nu,
+            scale: 1.0 / (PI * shear_modulus),
+            gx,
+            gw,
+            fx,
+            fw,
+        }
+    }
+
+    /// Coefficients of a unit pyramid of side `l` centred at the origin, at field point (px, py).
+    ///
+    /// Near the pyramid (|P| < `FAR`·l) the exact radial integration; farther away its signed
+    /// sub-triangles cancel ((|P|/l)³ of the digits would be lost), and the integrand is smooth
+    /// on the hexagon, so a collapsed 16×16 Gauss rule per triangle is used instead (its error is
+    /// below 1e-13 relative from |P| = 5 l on; the two agree there to 2e-12, see the tests).
+    pub fn pyramid(&self, l: f64, px: f64, py: f64) -> Coeffs {
+        if px.hypot(py) >= FAR * l {
+            self.pyramid_far(l, px, py)
+        } else {
+            self.pyramid_exact(l, px, py)
+        }
+    }
+
+    /// Far-field rule: collapsed (Duffy) tensor Gauss–Legendre on each of the six triangles.
+    pub fn pyramid_far(&self, l: f64, px: f64, py: f64) -> Coeffs {
+        let nu = self.nu;
+        let area = 0.25 * 3f64.sqrt() * l * l;
+        let mut s = [0.0; 4];
+        for k in 0..6 {
+            let (a0, a1) = (k as f64 * PI / 3.0, (k + 1) as f64 * PI / 3.0);
+            let (ax, ay) = (l * a0.cos(), l * a0.sin());
+            let (bx, by) = (l * a1.cos(), l * a1.sin());
+            for (xu, wu) in self.fx.iter().zip(&self.fw) {
+                let u = 0.5 * (xu + 1.0);
+                for (xv, wv) in self.fx.iter().zip(&self.fw) {
+                    let v = 0.5 * (xv + 1.0);
+                    let (r1, r2) = (u * (1.0 - v), u * v);
+                    let (qx, qy) = (r1 * ax + r2 * bx, r1 * ay + r2 * by);
+                    let lam = 1.0 - r1 - r2; // barycentric coordinate of the centre
+                    let wt = wu * wv * 0.25 * u * 2.0 * area * lam;
+                    let (dx, dy) = (px - qx, py - qy);
+                    let r2d = dx * dx + dy * dy;
+                    let r = r2d.sqrt();
+                    let f = wt / r;
+                    let (cc, ss, cs) = (dx * dx / r2d, dy * dy / r2d, dx * dy / r2d);
+                    s[0] += f;
+                    s[1] += f * ((1.0 - nu) + nu * cc);
+                    s[2] += f * ((1.0 - nu) + nu * ss);
+                    s[3] += f * nu * cs;
+                }
+            }
+        }
+        [
+            s[0] * (1.0 - nu) * self.scale,
+            s[1] * self.scale,
+            s[2] * self.scale,
+            s[3] * self.scale,
+        ]
+    }
+
+    /// Exact radial integration over the signed sub-triangles with apex at P (notes §3.3).
+    pub fn pyramid_exact(&self, l: f64, px: f64, py: f64) -> Coeffs {
+        let h0 = 0.5 * 3f64.sqrt() * l; // distance of the centre to the hexagon's edges
+        let v: Vec<(f64, f64)> = (0..6)
+            .map(|k| {
+                let a = k as f64 * PI / 3.0;
+                (l * a.cos(), l * a.sin())
+            })
+            .collect();
+        let mut s = [0.0; 4];
+        for k in 0..6 {
+            let a = v[k];
+            let b = v[(k + 1) % 6];
+            // Load on this triangle: 1 at the centre, 0 on the edge a-b: λ = 1 − n·q/h0.
+            let na = (k as f64 + 0.5) * PI / 3.0;
+            let (nx, ny) = (na.cos(), na.sin());
+            let lam_p = 1.0 - (nx * px + ny * py) / h0;
+            let g = (-nx / h0, -ny / h0);
+            let tri = [(0.0, 0.0), a, b];
+            for e in 0..3 {
+                let q1 = tri[e];
+                let q2 = tri[(e + 1) % 3];
+                let (ax, ay) = (q1.0 - px, q1.1 - py);
+                let (bx, by) = (q2.0 - px, q2.1 - py);
+                let cross = ax * by - ay * bx; // twice the signed area of (P, q1, q2)
+                let len = ((q2.0 - q1.0).powi(2) + (q2.1 - q1.1).powi(2)).sqrt();
+                let h = cross.abs() / len;
+                if h <= 1e-12 * l {
+                    continue; // P on the line of this edge: degenerate, zero area
+                }
+                let sign = cross.signum();
+                self.sub_triangle(ax, ay, bx, by, h, lam_p, g, sign, &mut s);
+            }
+        }
+        [
+            s[0] * (1.0 - self.nu) * self.scale,
+            s[1] * self.scale,
+            s[2] * self.scale,
+            s[3] * self.scale,
+        ]
+    }
+
+    /// ∫ f(θ)[λ_P R + (g·e_θ) R²/2] dθ over the sub-triangle with apex P and far vertices
+    /// A = P + (ax, ay), B = P + (bx, by) at distance h from P; accumulated with `sign` into
+    /// s = [∫1, ∫((1−ν)+ν c²), ∫((1−ν)+ν s²), ∫ν c s] (times the common bracket).
+    #[allow(clippy::too_many_arguments)]
+    fn sub_triangle(
+        &self,
+        ax: f64,
+        ay: f64,
+        bx: f64,
+        by: f64,
+        h: f64,
+        lam_p: f64,
+        g: (f64, f64),
+        sign: f64,
+        s: &mut [f64; 4],
+    ) {
+        // Foot of the perpendicular from P on the line AB.
+        let (ex, ey) = (bx - ax, by - ay);
+        let t = -(ax * ex + ay * ey) / (ex * ex + ey * ey);
+        let (fx, fy) = (ax + t * ex, ay + t * ey);
+        let thn = fy.atan2(fx);
+        let wrap = |a: f64| -> f64 {
+            let mut d = a - thn;
+            while d > PI {
+                d -= 2.0 * PI;
+            }
+            while d < -PI {
+                d += 2.0 * PI;
+            }
+            d
+        };
+        let p1 = wrap(ay.atan2(ax));
+        let p2 = wrap(by.atan2(bx));
+        let (lo, hi) = if p1 < p2 { (p1, p2) } else { (p2, p1) };
+        self.panel(lo, hi, thn, h, lam_p, g, sign, s);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn panel(
+        &self,
+        lo: f64,
+        hi: f64,
+        thn: f64,
+        h: f64,
+        lam_p: f64,
+        g: (f64, f64),
+        sign: f64,
+        s: &mut [f64; 4],
+    ) {
+        let mid = 0.5 * (lo + hi);
+        let half = 0.5 * (hi - lo);
+        if 3.0 * half > 0.5 * PI - mid.abs() && half > 1e-14 {
+            self.panel(lo, mid, thn, h, lam_p, g, sign, s);
+            self.panel(mid, hi, thn, h, lam_p, g, sign, s);
+            return;
+        }
+        let nu = self.nu;
+        let mut acc = [0.0; 4];
+        for (x, w) in self.gx.iter().zip(&self.gw) {
+            let phi = mid + half * x;
+            let r = h / phi.cos();
+            let (sn, cs) = (thn + phi).sin_cos();
+            let bracket = lam_p * r + (g.0 * cs + g.1 * sn) * r * r * 0.5;
+            let wb = w * bracket;
+            acc[0] += wb;
+            acc[1] += wb * ((1.0 - nu) + nu * cs * cs);
+            acc[2] += wb * ((1.0 - nu) + nu * sn * sn);
+            acc[3] += wb * nu * cs * sn;
+        }
+        for k in 0..4 {
+            s[k] += sign * half * acc[k];
+        }
+    }
+}
+
+/// Block of the influence coefficients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Block {
+    B33 = 0,
+    B11 = 1,
+    B22 = 2,
+    B12 = 3,
+}
+
+/// The four coefficient tables over the lattice offsets spanned by the area.
+#[derive(Debug, Clone)]
+pub struct Tables {
+    /// |Δi| ≤ mi (one more than the area spans, for the shifted coefficients).
+    pub mi: i64,
+    /// |Δj| ≤ mj.
+    pub mj: i64,
+    /// Entries per row of constant Δj: 2 mi + 1.
+    pub stride: usize,
+    /// [D33, D11, D22, D12], each stride·(2 mj + 1) entries, index (Δj + mj)·stride + (mi − Δi).
+    pub data: [Vec<f64>; 4],
+    /// The CPU has AVX2 and FMA (detected at run time): the products use a build for them.
+    pub avx2_fma: bool,
+}
+
+impl Tables {
+    /// Build the tables for `mesh` (all offsets between two inner nodes, Δi one wider).
+    pub fn new(mesh: &Mesh, integ: &Integrator) -> Self {
+        let (imin, imax, jmin, jmax) = mesh.bounds();
+        let mi = imax - imin + 1;
+        let mj = jmax - jmin;
+        let stride = (2 * mi + 1) as usize;
+        let rows = (2 * mj + 1) as usize;
+        let mut data = [
+            vec![0.0; stride * rows],
+            vec![0.0; stride * rows],
+            vec![0.0; stride * rows],
+            vec![0.0; stride * rows],
+        ];
+        let idx = |di: i64, dj: i64| ((dj + mj) as usize) * stride + (mi - di) as usize;
+        // Every kernel is even, A(−r) = A(r): compute half of the offsets, mirror the rest.
+        for dj in 0..=mj {
+            let di_start = if dj == 0 { 0 } else { -mi };
+            for di in di_start..=mi {
+                let (px, py) = position(mesh.l, di, dj);
+                let c = integ.pyramid(mesh.l, px, py);
+                let (a, b) = (idx(di, dj), idx(-di, -dj));
+                for k in 0..4 {
+                    data[k][a] = c[k];
+                    data[k][b] = c[k];
+                }
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        let avx2_fma = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2_fma = false;
+        Tables {
+            mi,
+            mj,
+            stride,
+            data,
+            avx2_fma,
+        }
+    }
+
+    /// Coefficient of `block` at lattice offset (Δi, Δj) (field node minus load node).
+    pub fn get(&self, block: Block, di: i64, dj: i64) -> f64 {
+        self.data[block as usize][((dj + self.mj) as usize) * self.stride + (self.mi - di) as usize]
+    }
+
+    /// Start index, in the tables, of the coefficients of field node (i, j) (shifted by `shift`
+    /// nodes in +x) against the load nodes (i0.., j0) of one row: entries ascending with i.
+    #[inline]
+    pub fn row_start(&self, i: i64, j: i64, shift: i64, i0: i64, j0: i64) -> usize {
+        ((j - j0 + self.mj) as usize) * self.stride + (self.mi - (i + shift - i0)) as usize
+    }
+}
+
+/// Σ a_k b_k with four independent accumulators (lets the compiler use SIMD lanes).
+#[inline(always)]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// A set of load nodes as row segments: (row index, first node in row, count).
+#[derive(Debug, Clone, Default)]
+pub struct Segments {
+    pub segs: Vec<(usize, usize, usize)>,
+}
+
+impl Segments {
+    /// Per row, the smallest segment covering the nodes with `active[k]` true.
+    pub fn from_mask(mesh: &Mesh, active: &[bool]) -> Self {
+        let mut segs = Vec::new();
+        for (r, row) in mesh.rows.iter().enumerate() {
+            let s = &active[row.start..row.start + row.n];
+            if let Some(first) = s.iter().position(|&a| a) {
+                let last = s.iter().rposition(|&a| a).unwrap_or(first);
+                segs.push((r, first, last - first + 1));
+            }
+        }
+        Segments { segs }
+    }
+    /// Number of load nodes covered.
+    pub fn len(&self) -> usize {
+        self.segs.iter().map(|s| s.2).sum()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.segs.is_empty()
+    }
+}
+
+/// (D_b p)_I for the field node `k`, summed over the load nodes in `segs`, shifted by `shift`.
+#[inline]
+pub fn apply_at(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    k: usize,
+    shift: i64,
+) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if tables.avx2_fma {
+            // SAFETY: `avx2_fma` is set only after runtime detection of both features.
+            return unsafe { apply_avx2(mesh, tab, tables, segs, p, k, shift) };
+        }
+    }
+    apply_generic(mesh, tab, tables, segs, p, k, shift)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn apply_avx2(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    k: usize,
+    shift: i64,
+) -> f64 {
+    apply_generic(mesh, tab, tables, segs, p, k, shift)
+}
+
+#[inline(always)]
+fn apply_generic(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    k: usize,
+    shift: i64,
+) -> f64 {
+    let (i, j) = mesh.index[k];
+    let mut s = 0.0;
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let b0 = tables.row_start(i, j, shift, row.i0 + first as i64, row.j);
+        s += dot(&tab[b0..b0 + n], &p[a..a + n]);
+    }
+    s
+}
+
+/// Tangential (u_x, u_y) at field node `k` due to (p_x, p_y) on `segs` (blocks 11, 12, 22).
+/// Dispatches once per call to an AVX2+FMA build of the same loop where the CPU has it.
+#[inline]
+pub fn apply_tangential_at(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    px: &[f64],
+    py: &[f64],
+    k: usize,
+    shift: i64,
+) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if tables.avx2_fma {
+            // SAFETY: `avx2_fma` is set only after runtime detection of both features.
+            return unsafe { tangential_avx2(mesh, tables, segs, px, py, k, shift) };
+        }
+    }
+    tangential_generic(mesh, tables, segs, px, py, k, shift)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn tangential_avx2(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    px: &[f64],
+    py: &[f64],
+    k: usize,
+    shift: i64,
+) -> (f64, f64) {
+    tangential_generic(mesh, tables, segs, px, py, k, shift)
+}
+
+#[inline(always)]
+fn tangential_generic(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    px: &[f64],
+    py: &[f64],
+    k: usize,
+    shift: i64,
+) -> (f64, f64) {
+    let (i, j) = mesh.index[k];
+    let (t11, t22, t12) = (&tables.data[1], &tables.data[2], &tables.data[3]);
+    let mut lx = [0.0f64; 4];
+    let mut ly = [0.0f64; 4];
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let b0 = tables.row_start(i, j, shift, row.i0 + first as i64, row.j);
+        let (a11, a22, a12) = (&t11[b0..b0 + n], &t22[b0..b0 + n], &t12[b0..b0 + n]);
+        let (qx, qy) = (&px[a..a + n], &py[a..a + n]);
+        // Lanes of 4: the compiler keeps the 4 × 4 partial sums in SIMD registers.
+        let c11 = a11.chunks_exact(4);
+        let c22 = a22.chunks_exact(4);
+        let c12 = a12.chunks_exact(4);
+        let cx = qx.chunks_exact(4);
+        let cy = qy.chunks_exact(4);
+        let (r11, r22, r12, rx, ry) = (
+            c11.remainder(),
+            c22.remainder(),
+            c12.remainder(),
+            cx.remainder(),
+            cy.remainder(),
+        );
+        for ((((b11, b22), b12), x), y) in c11.zip(c22).zip(c12).zip(cx).zip(cy) {
+            for z in 0..4 {
+                lx[z] += b11[z] * x[z] + b12[z] * y[z];
+                ly[z] += b12[z] * x[z] + b22[z] * y[z];
+            }
+        }
+        for z in 0..r11.len() {
+            lx[0] += r11[z] * rx[z] + r12[z] * ry[z];
+            ly[0] += r12[z] * rx[z] + r22[z] * ry[z];
+        }
+    }
+    (
+        (lx[0] + lx[1]) + (lx[2] + lx[3]),
+        (ly[0] + ly[1]) + (ly[2] + ly[3]),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const G: f64 = 80e9;
+    const NU: f64 = 0.28;
+
+    #[test]
+    fn gauss_legendre_integrates_polynomials_exactly() {
+        let (x, w) = gauss_legendre(16);
+        for deg in 0..32 {
+            let num: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(deg)).sum();
+            let exact = if deg % 2 == 1 {
+                0.0
+            } else {
+                2.0 / (deg as f64 + 1.0)
+            };
+            assert!(
+                (num - exact).abs() < 1e-14,
+                "degree {deg}: {num} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn self_coefficient_matches_closed_form() {
+        // physics-notes §3.3: D_II,33 = (1−ν)/(πG) · 3√3 ln√3 · l (derived there, exact).
+        let integ = Integrator::new(G, NU);
+        for &l in &[1e-3, 0.37e-3] {
+            let c = integ.pyramid(l, 0.0, 0.0);
+            let exact = (1.0 - NU) / (PI * G) * 3.0 * 3f64.sqrt() * 3f64.sqrt().ln() * l;
+            assert!(
+                ((c[0] - exact) / exact).abs() < 1e-10,
+                "{} vs {}",
+                c[0],
+                exact
+            );
+            // Hexagonal symmetry: the angular second moments are isotropic, so D11 = D22 and
+            // D12 = 0 at the node itself; D11 = (1 − ν/2)/(1 − ν) D33 there (mean of cos² = 1/2).
+            assert!(((c[1] - c[2]) / c[1]).abs() < 1e-13);
+            assert!(c[3].abs() < 1e-13 * c[1]);
+            let d11 = (1.0 - 0.5 * NU) / (1.0 - NU) * exact;
+            assert!(((c[1] - d11) / d11).abs() < 1e-10);
+        }
+    }
+
+    /// Brute-force reference: the pyramid integral by a tensor Gauss rule on each triangle,
+    /// with the triangle mapped from the square (Duffy), valid for field points away from it.
+    fn brute_force(l: f64, px: f64, py: f64) -> Coeffs {
+        let (x, w) = gauss_legendre(16);
+        let mut s = [0.0; 4];
+        let v: Vec<(f64, f64)> = (0..6)
+            .map(|k| {
+                let a = k as f64 * PI / 3.0;
+                (l * a.cos(), l * a.sin())
+            })
+            .collect();
+        // Subdivide each triangle into 4^3 sub-triangles for accuracy at moderate distance.
+        fn tris(
+            a: (f64, f64),
+            b: (f64, f64),
+            c: (f64, f64),
+            d: u32,
+            out: &mut Vec<[(f64, f64); 3]>,
+        ) {
+            if d == 0 {
+                out.push([a, b, c]);
+                return;
+            }
+            let m = |p: (f64, f64), q: (f64, f64)| (0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
+            let (ab, bc, ca) = (m(a, b), m(b, c), m(c, a));
+            tris(a, ab, ca, d - 1, out);
+            tris(ab, b, bc, d - 1, out);
+            tris(ca, bc, c, d - 1, out);
+            tris(ab, bc, ca, d - 1, out);
+        }
+        for k in 0..6 {
+            let (a, b) = (v[k], v[(k + 1) % 6]);
+            let mut list = Vec::new();
+            tris((0.0, 0.0), a, b, 3, &mut list);
+            let na = (k as f64 + 0.5) * PI / 3.0;
+            let h0 = 0.5 * 3f64.sqrt() * l;
+            for t in list {
+                let area = 0.5
+                    * ((t[1].0 - t[0].0) * (t[2].1 - t[0].1)
+                        - (t[2].0 - t[0].0) * (t[1].1 - t[0].1))
+                        .abs();
+                for (ui, wu) in x.iter().zip(&w) {
+                    for (vi, wv) in x.iter().zip(&w) {
+                        let (u, vv) = (0.5 * (ui + 1.0), 0.5 * (vi + 1.0));
+                        // Duffy: (u, v) in the square -> (u, u v) in the reference triangle.
+                        let (r1, r2) = (u * (1.0 - vv), u * vv);
+                        let qx = t[0].0 + r1 * (t[1].0 - t[0].0) + r2 * (t[2].0 - t[0].0);
+                        let qy = t[0].1 + r1 * (t[1].1 - t[0].1) + r2 * (t[2].1 - t[0].1);
+                        let wt = wu * wv * 0.25 * u * 2.0 * area;
+                        let lam = 1.0 - (na.cos() * qx + na.sin() * qy) / h0;
+                        let (dx, dy) = (px - qx, py - qy);
+                        let r = (dx * dx + dy * dy).sqrt();
+                        let (c, sn) = (dx / r, dy / r);
+                        let f = wt * lam / r;
+                        s[0] += f * (1.0 - NU);
+                        s[1] += f * ((1.0 - NU) + NU * c * c);
+                        s[2] += f * ((1.0 - NU) + NU * sn * sn);
+                        s[3] += f * NU * c * sn;
+                    }
+                }
+            }
+        }
+        s.map(|v| v / (PI * G))
+    }
+
+    #[test]
+    fn agrees_with_brute_force_quadrature_off_the_pyramid() {
+        let integ = Integrator::new(G, NU);
+        let l = 1e-3;
+        for &(px, py) in &[
+            (2.0e-3, 0.0),
+            (1.5e-3, 1.7e-3),
+            (-0.4e-3, 2.9e-3),
+            (5e-3, -3e-3),
+        ] {
+            let c = integ.pyramid(l, px, py);
+            let b = brute_force(l, px, py);
+            for k in 0..4 {
+                let scale = c[1].abs();
+                assert!(
+                    (c[k] - b[k]).abs() < 1e-9 * scale,
+                    "block {k} at ({px},{py}): {} vs {}",
+                    c[k],
+                    b[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn far_field_tends_to_point_load_with_second_moment_correction() {
+        // D33(r) = V A33(r) [1 + (M2/(2V)) / r² + O(r⁻⁴)] with V = √3/2 l² the pyramid volume and
+        // M2 = ∫x²λ dA = √3/16 l⁴ its (isotropic) second moment, since ∇²(1/r) = 1/r³ in the
+        // plane. So (D/(V A) − 1)(r/l)² → 1/16. Richardson over r and 2r removes the r⁻⁴ term.
+        let integ = Integrator::new(G, NU);
+        let l = 1.0;
+        let v = 0.5 * 3f64.sqrt() * l * l;
+        let coef = |r: f64, ang: f64| {
+            let (px, py) = (r * ang.cos(), r * ang.sin());
+            let c = integ.pyramid(l, px, py);
+            let a = (1.0 - NU) / (PI * G * r);
+            (c[0] / (v * a) - 1.0) * r * r
+        };
+        for &ang in &[0.0, 0.3, PI / 6.0, 1.0] {
+            let (c1, c2) = (coef(100.0, ang), coef(200.0, ang));
+            // The relative difference falls as (l/r)²: the coefficient barely changes.
+            assert!((c1 - 1.0 / 16.0).abs() < 1e-3);
+            let extrap = (4.0 * c2 - c1) / 3.0;
+            assert!((extrap - 1.0 / 16.0).abs() < 1e-6, "angle {ang}: {extrap}");
+        }
+    }
+
+    #[test]
+    fn near_and_far_rules_agree_at_the_switch() {
+        let integ = Integrator::new(G, NU);
+        let l = 1e-3;
+        for &(di, dj) in &[(5i64, 0i64), (3, 3), (-6, 2), (1, -6), (3, 4)] {
+            let (px, py) = position(l, di, dj);
+            let (a, b) = (integ.pyramid_exact(l, px, py), integ.pyramid_far(l, px, py));
+            for k in 0..4 {
+                assert!(
+                    (a[k] - b[k]).abs() < 2e-12 * a[1].abs(),
+                    "({di},{dj}) block {k}: {} vs {}",
+                    a[k],
+                    b[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn lattice_tables_depend_only_on_the_offset_and_are_symmetric() {
+        let mesh = Mesh::new(1e-3, 5e-3, 4e-3).unwrap();
+        let integ = Integrator::new(G, NU);
+        let t = Tables::new(&mesh, &integ);
+        // Each table entry equals the direct integration at that offset for any node pair.
+        for a in 0..mesh.n() {
+            for b in (0..mesh.n()).step_by(7) {
+                let (dx, dy) = (mesh.x[a] - mesh.x[b], mesh.y[a] - mesh.y[b]);
+                let c = integ.pyramid(mesh.l, dx, dy);
+                let (di, dj) = (
+                    mesh.index[a].0 - mesh.index[b].0,
+                    mesh.index[a].1 - mesh.index[b].1,
+                );
+                for (k, blk) in [Block::B33, Block::B11, Block::B22, Block::B12]
+                    .iter()
+                    .enumerate()
+                {
+                    let v = t.get(*blk, di, dj);
+                    assert!(
+                        (v - c[k]).abs() <= 1e-12 * c[1].abs(),
+                        "{a} {b} {k}: {v} vs {}",
+                        c[k]
+                    );
+                    // D_IJ = D_JI: the entry at the opposite offset.
+                    assert_eq!(v, t.get(*blk, -di, -dj));
+                }
+            }
+        }
+    }
+}

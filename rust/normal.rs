@@ -1,0 +1,272 @@
+//! The normal contact problem (paper eqs 5–7) by Polonsky & Keer's constrained conjugate
+//! gradients (Wear 231 (1999) 206–219).
+//!
+//! Find p ≥ 0 at the inner nodes with e = D33 p + h − δ ≥ 0 and p·e = 0, for a prescribed
+//! approach δ or a prescribed force Fn = A_node Σ p (eq 12), δ then being the mean of D33 p + h
+//! over the contact set. The iteration is CG on the current contact set, with the pressure clipped
+//! at zero and nodes that penetrate re-admitted (CG restarted) — the contact set and the pressure
+//! are found together, and a warm start (the previous step's pressure) is natural.
+//!
+//! **Residual** (dimensionless): r = max_I |min(p_I, e_I / d)| / max_I p_I with d = D33 at the node
+//! itself (the natural residual of the complementarity problem in units of pressure): zero iff
+//! p ≥ 0, e ≥ 0 and p e = 0. The solver stops when r ≤ tol.
+use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
+use crate::influence::{apply_at, Block, Segments};
+use crate::Kernel;
+
+/// What is prescribed in the normal problem.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NormalLoad {
+    /// Approach δ, m.
+    Approach(f64),
+    /// Total normal force Fn, N.
+    Force(f64),
+}
+
+/// Solution of the normal problem.
+#[derive(Debug, Clone)]
+pub struct NormalResult {
+    pub pressure: Vec<f64>,
+    pub contact: Vec<bool>,
+    pub gap: Vec<f64>,
+    pub approach: f64,
+    pub normal_force: f64,
+    pub contact_area: f64,
+    pub max_pressure: f64,
+    pub iterations: usize,
+    pub residual: f64,
+    pub touches_boundary: bool,
+}
+
+/// u = D33 p at every inner node, p non-zero only on `segs`.
+fn displacement(k: &Kernel, segs: &Segments, p: &[f64], u: &mut [f64]) {
+    let tab = &k.tables.data[Block::B33 as usize];
+    for (q, uq) in u.iter_mut().enumerate() {
+        *uq = apply_at(&k.mesh, tab, &k.tables, segs, p, q, 0);
+    }
+}
+
+fn finish(
+    k: &Kernel,
+    p: Vec<f64>,
+    gap: Vec<f64>,
+    approach: f64,
+    iterations: usize,
+    residual: f64,
+) -> NormalResult {
+    let contact: Vec<bool> = p.iter().map(|&v| v > 0.0).collect();
+    let nc = contact.iter().filter(|&&c| c).count();
+    let a = k.mesh.node_area();
+    let touches_boundary = contact
+        .iter()
+        .zip(&k.mesh.near_boundary)
+        .any(|(&c, &b)| c && b);
+    NormalResult {
+        normal_force: a * p.iter().sum::<f64>(),
+        max_pressure: p.iter().copied().fold(0.0, f64::max),
+        contact_area: a * nc as f64,
+        pressure: p,
+        contact,
+        gap,
+        approach,
+        iterations,
+        residual,
+        touches_boundary,
+    }
+}
+
+/// Solve the normal problem for the undeformed distance `h` (N values, m, without the approach).
+pub fn solve_normal(
+    k: &Kernel,
+    h: &[f64],
+    load: NormalLoad,
+    initial: Option<&[f64]>,
+    tol: f64,
+    max_iter: usize,
+) -> Result<NormalResult> {
+    let n = k.mesh.n();
+    check_array("h", h, n)?;
+    check_positive("tol", tol)?;
+    if max_iter == 0 {
+        return Err(KernelError::config("max_iter", "must be >= 1, got 0"));
+    }
+    if let Some(p0) = initial {
+        check_array("initial_pressure", p0, n)?;
+        if let Some(q) = p0.iter().position(|&v| v < 0.0) {
+            return Err(KernelError::config(
+                "initial_pressure",
+                format!("entry {q} is negative ({}); pressures are >= 0", p0[q]),
+            ));
+        }
+    }
+    let area = k.mesh.node_area();
+    let hmin = h.iter().copied().fold(f64::INFINITY, f64::min);
+    match load {
+        NormalLoad::Approach(d) => {
+            check_finite("approach_m", d)?;
+            if h.iter().all(|&v| v - d >= 0.0) {
+                // No interpenetration anywhere: no contact, zero pressure (not an error).
+                let gap = h.iter().map(|&v| v - d).collect();
+                return Ok(finish(k, vec![0.0; n], gap, d, 0, 0.0));
+            }
+        }
+        NormalLoad::Force(f) => {
+            check_finite("normal_force_N", f)?;
+            if f < 0.0 {
+                return Err(KernelError::config(
+                    "normal_force_N",
+                    format!("must be >= 0 (compressive), got {f}"),
+                ));
+            }
+            if f == 0.0 {
+                // Zero force: the bodies just touch at the lowest point (approach = min h).
+                let gap = h.iter().map(|&v| v - hmin).collect();
+                return Ok(finish(k, vec![0.0; n], gap, hmin, 0, 0.0));
+            }
+        }
+    }
+    let dself = k.tables.get(Block::B33, 0, 0);
+    let force_ctrl = matches!(load, NormalLoad::Force(_));
+    let target = match load {
+        NormalLoad::Force(f) => f,
+        NormalLoad::Approach(_) => 0.0,
+    };
+    let default_start = |p: &mut Vec<f64>| match load {
+        // Uniform pressure over the area, scaled to the force (Polonsky & Keer's start).
+        NormalLoad::Force(f) => p.iter_mut().for_each(|v| *v = f / (area * n as f64)),
+        // The interpenetration, softened by the mutual loading of the nodes.
+        NormalLoad::Approach(d) => {
+            let m = h.iter().filter(|&&v| v < d).count().max(1) as f64;
+            for (v, &hq) in p.iter_mut().zip(h) {
+                *v = (d - hq).max(0.0) / (dself * m.sqrt());
+            }
+        }
+    };
+    let mut p: Vec<f64> = vec![0.0; n];
+    match initial {
+        Some(p0) if p0.iter().any(|&v| v > 0.0) => {
+            p.copy_from_slice(p0);
+            if force_ctrl {
+                let s = area * p.iter().sum::<f64>();
+                p.iter_mut().for_each(|v| *v *= target / s);
+            }
+        }
+        _ => default_start(&mut p),
+    }
+    let mut u = vec![0.0; n];
+    let mut e = vec![0.0; n];
+    let mut t = vec![0.0; n];
+    let mut r = vec![0.0; n];
+    let mut g_old = 1.0;
+    let mut conjugate = false;
+    let mut residual = f64::INFINITY;
+    for it in 0..max_iter {
+        let mask: Vec<bool> = p.iter().map(|&v| v > 0.0).collect();
+        let segs = Segments::from_mask(&k.mesh, &mask);
+        displacement(k, &segs, &p, &mut u);
+        let nc = mask.iter().filter(|&&c| c).count();
+        let approach = if force_ctrl {
+            let s: f64 = (0..n).filter(|&q| mask[q]).map(|q| u[q] + h[q]).sum();
+            s / nc.max(1) as f64
+        } else if let NormalLoad::Approach(d) = load {
+            d
+        } else {
+            0.0
+        };
+        for q in 0..n {
+            e[q] = u[q] + h[q] - approach;
+        }
+        let pmax = p.iter().copied().fold(0.0, f64::max);
+        residual = if pmax > 0.0 {
+            (0..n)
+                .map(|q| p[q].min(e[q] / dself).abs())
+                .fold(0.0, f64::max)
+                / pmax
+        } else {
+            f64::INFINITY
+        };
+        if residual <= tol {
+            return Ok(finish(k, p, e, approach, it, residual));
+        }
+        if nc == 0 {
+            default_start(&mut p);
+            conjugate = false;
+            continue;
+        }
+        // Conjugate-gradient step on the contact set.
+        let gg: f64 = (0..n).filter(|&q| mask[q]).map(|q| e[q] * e[q]).sum();
+        let beta = if conjugate { gg / g_old } else { 0.0 };
+        for q in 0..n {
+            t[q] = if mask[q] { e[q] + beta * t[q] } else { 0.0 };
+        }
+        g_old = gg;
+        let tab = &k.tables.data[Block::B33 as usize];
+        let mut rbar = 0.0;
+        for q in 0..n {
+            if mask[q] {
+                r[q] = apply_at(&k.mesh, tab, &k.tables, &segs, &t, q, 0);
+                rbar += r[q];
+            }
+        }
+        if force_ctrl {
+            rbar /= nc as f64;
+            for q in 0..n {
+                if mask[q] {
+                    r[q] -= rbar;
+                }
+            }
+        }
+        let num: f64 = (0..n).filter(|&q| mask[q]).map(|q| e[q] * t[q]).sum();
+        let den: f64 = (0..n).filter(|&q| mask[q]).map(|q| r[q] * t[q]).sum();
+        if den <= 0.0 || !den.is_finite() {
+            // Degenerate direction (e.g. one node with the force prescribed): restart the CG.
+            conjugate = false;
+            g_old = 1.0;
+            if force_ctrl && nc == 1 {
+                // A single node carries the force exactly; re-admit the penetrating neighbours.
+                let mut added = false;
+                for q in 0..n {
+                    if !mask[q] && e[q] < 0.0 {
+                        p[q] = -e[q] / dself;
+                        added = true;
+                    }
+                }
+                if !added {
+                    return Ok(finish(k, p, e, approach, it, residual));
+                }
+                let s = area * p.iter().sum::<f64>();
+                p.iter_mut().for_each(|v| *v *= target / s);
+            }
+            continue;
+        }
+        let tau = num / den;
+        for q in 0..n {
+            if mask[q] {
+                p[q] = (p[q] - tau * t[q]).max(0.0);
+            }
+        }
+        let mut overlap = false;
+        for q in 0..n {
+            if p[q] == 0.0 && e[q] < 0.0 {
+                p[q] = -tau.abs() * e[q];
+                overlap = true;
+            }
+        }
+        conjugate = !overlap;
+        if force_ctrl {
+            let s = area * p.iter().sum::<f64>();
+            if s > 0.0 {
+                p.iter_mut().for_each(|v| *v *= target / s);
+            } else {
+                default_start(&mut p);
+                conjugate = false;
+            }
+        }
+    }
+    Err(KernelError::Convergence {
+        solver: "normal contact (Polonsky-Keer CG)".into(),
+        iterations: max_iter,
+        residual,
+        tolerance: tol,
+    })
+}

@@ -1,0 +1,602 @@
+//! Physics validation of the kernel: Hertz, convergence, Kalker, Carter-like saturation,
+//! transient start-up, non-Hertzian complementarity, matrix properties, input errors.
+use crate::influence::Block;
+use crate::{
+    solve_normal, solve_steady, solve_transient, Kernel, KernelError, NormalLoad, Rolling,
+};
+use std::f64::consts::PI;
+
+const E: f64 = 210e9;
+
+/// Complete elliptic integrals K(m), E(m) (parameter m = e²) by the arithmetic–geometric mean.
+fn ellip_ke(m: f64) -> (f64, f64) {
+    let (mut a, mut b) = (1.0f64, (1.0 - m).sqrt());
+    let mut c2sum = 0.5 * m; // Σ 2^(n−1) c_n², c_0² = m
+    let mut pow = 0.5;
+    for _ in 0..40 {
+        let an = 0.5 * (a + b);
+        let bn = (a * b).sqrt();
+        let cn = 0.5 * (a - b);
+        pow *= 2.0;
+        c2sum += pow * cn * cn;
+        a = an;
+        b = bn;
+        if cn.abs() < 1e-17 {
+            break;
+        }
+    }
+    let k = PI / (2.0 * a);
+    (k, k * (1.0 - c2sum))
+}
+
+/// Hertz (Johnson §3.4): h = A x² + B y² with A = 1/(2 Rx), B = 1/(2 Ry), identical steels
+/// E* = E / (2(1 − ν²)). Returns (a along x, b along y, p0, approach δ) for force `fn_`.
+fn hertz(rx: f64, ry: f64, nu: f64, fn_: f64) -> (f64, f64, f64, f64) {
+    let estar = E / (2.0 * (1.0 - nu * nu));
+    let (a_c, b_c) = (0.5 / rx, 0.5 / ry);
+    // Work with the larger semi-axis along the smaller curvature; swap back at the end.
+    let (aa, bb, swapped) = if a_c <= b_c {
+        (a_c, b_c, false)
+    } else {
+        (b_c, a_c, true)
+    };
+    let ratio = bb / aa;
+    // B/A = [(a/b)² E − K]/(K − E) as a function of e²: bisection on m = e² in (0, 1).
+    let f = |m: f64| {
+        let (k, e) = ellip_ke(m);
+        let ab2 = 1.0 / (1.0 - m);
+        (ab2 * e - k) / (k - e) - ratio
+    };
+    let (mut lo, mut hi) = (1e-14, 1.0 - 1e-14);
+    if ratio == 1.0 {
+        lo = 0.0;
+        hi = 0.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let m = 0.5 * (lo + hi);
+    let (k, e) = if m > 0.0 {
+        ellip_ke(m)
+    } else {
+        (PI / 2.0, PI / 2.0)
+    };
+    // A = p0 b (K − E)/(E* e² a²) and Fn = 2/3 π a b p0, b = a √(1 − m):
+    // A = 3 Fn (K − E)/(2π E* m a³) → a³.
+    let (a_semi, b_semi) = if m > 0.0 {
+        let a3 = 3.0 * fn_ * (k - e) / (2.0 * PI * estar * m * aa);
+        let a = a3.cbrt();
+        (a, a * (1.0 - m).sqrt())
+    } else {
+        // Circle: a³ = 3 Fn R/(4 E*) with 1/R = 2A.
+        let a = (3.0 * fn_ / (8.0 * aa * estar)).cbrt();
+        (a, a)
+    };
+    let p0 = 3.0 * fn_ / (2.0 * PI * a_semi * b_semi);
+    let delta = p0 * b_semi * k / estar;
+    if swapped {
+        (b_semi, a_semi, p0, delta)
+    } else {
+        (a_semi, b_semi, p0, delta)
+    }
+}
+
+fn quadratic_h(k: &Kernel, rx: f64, ry: f64) -> Vec<f64> {
+    let m = &k.mesh;
+    (0..m.n())
+        .map(|q| m.x[q] * m.x[q] / (2.0 * rx) + m.y[q] * m.y[q] / (2.0 * ry))
+        .collect()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+#[test]
+fn hertz_reference_matches_the_notes() {
+    // physics-notes §2.2: R_wheel 0.5 m, crown 0.3 m, 100 kN, ν = 0.3:
+    // a = 7.46 mm, b = 5.31 mm, p0 = 1.21 GPa, δ = 103 µm (3 significant digits there).
+    let (a, b, p0, d) = hertz(0.5, 0.3, 0.3, 100e3);
+    assert!((a - 7.46e-3).abs() < 0.006e-3, "a = {a}");
+    assert!((b - 5.31e-3).abs() < 0.006e-3, "b = {b}");
+    assert!((p0 - 1.21e9).abs() < 0.006e9, "p0 = {p0}");
+    assert!((d - 103e-6).abs() < 0.6e-6, "delta = {d}");
+    // The elliptic integrals: K(0.5) and E(0.5) to 1e-14.
+    let (k, e) = ellip_ke(0.5);
+    assert!((k - 1.854_074_677_301_372).abs() < 1e-13);
+    assert!((e - 1.350_643_881_047_675_5).abs() < 1e-13);
+}
+
+/// Hertz checks at element size ≤ a/15: Fn and approach ≤ 1 %, p_max ≤ 2 %, area ≤ 3 %.
+fn check_hertz(rx: f64, ry: f64, nu: f64, fn_: f64, l: f64) {
+    let (a, b, p0, delta) = hertz(rx, ry, nu, fn_);
+    let k = Kernel::new(l, 1.35 * a.max(b), 1.35 * b.max(a) * 0.9, E, nu).unwrap();
+    let h = quadratic_h(&k, rx, ry);
+    let by_force = solve_normal(&k, &h, NormalLoad::Force(fn_), None, 1e-10, 2000).unwrap();
+    assert!(!by_force.touches_boundary);
+    assert!(
+        rel(by_force.approach, delta) < 0.01,
+        "approach {} vs {}",
+        by_force.approach,
+        delta
+    );
+    assert!(
+        rel(by_force.max_pressure, p0) < 0.02,
+        "p_max {} vs {}",
+        by_force.max_pressure,
+        p0
+    );
+    assert!(
+        rel(by_force.contact_area, PI * a * b) < 0.03,
+        "area {} vs {}",
+        by_force.contact_area,
+        PI * a * b
+    );
+    let by_approach = solve_normal(&k, &h, NormalLoad::Approach(delta), None, 1e-10, 2000).unwrap();
+    assert!(
+        rel(by_approach.normal_force, fn_) < 0.01,
+        "Fn {}",
+        by_approach.normal_force
+    );
+    // Pressure distribution: p0 √(1 − x²/a² − y²/b²) inside, to 2 % of p0 away from the edge
+    // (the edge node values converge slowly: the exact pressure has a square-root edge).
+    let m = &k.mesh;
+    let mut worst: f64 = 0.0;
+    for q in 0..m.n() {
+        let s = 1.0 - (m.x[q] / a).powi(2) - (m.y[q] / b).powi(2);
+        if s > 0.2 {
+            worst = worst.max((by_force.pressure[q] - p0 * s.sqrt()).abs() / p0);
+        }
+    }
+    assert!(worst < 0.02, "pressure distribution off by {worst} p0");
+    // Complementarity: residual at the tolerance and gaps non-negative outside contact.
+    assert!(by_force.residual <= 1e-10);
+}
+
+#[test]
+fn hertz_elliptic_paper_case() {
+    // a = 7.46 mm: l = 0.45 mm < a/15 in the rolling direction (b/l ≈ 12).
+    check_hertz(0.5, 0.3, 0.3, 100e3, 0.45e-3);
+}
+
+#[test]
+fn hertz_circular() {
+    // R = 0.4 m both ways, 80 kN, ν = 0.28: a ≈ 6.2 mm, l = a/16.
+    let (a, _, _, _) = hertz(0.4, 0.4, 0.28, 80e3);
+    check_hertz(0.4, 0.4, 0.28, 80e3, a / 16.0);
+}
+
+#[test]
+fn normal_force_and_approach_converge_at_second_order() {
+    // Circular Hertz: Fn at the Hertz approach, and the approach at the Hertz force, over
+    // l = a/8, a/16, a/32 (self-similar in x: a falls on a node each time). Measured errors
+    // 1.35e-3, 4.05e-4, 6.3e-5 for Fn: a discrete contact edge adds a small erratic part to the
+    // smooth C l² error, so each halving must gain a factor > 3 and the order over the two
+    // halvings must lie in 1.8..2.7.
+    let (rx, nu, fnr) = (0.4, 0.28, 80e3);
+    let (a, _, _, delta) = hertz(rx, rx, nu, fnr);
+    let mut ef = Vec::new();
+    let mut ed = Vec::new();
+    for &div in &[8.0, 16.0, 32.0] {
+        let k = Kernel::new(a / div, 1.3 * a, 1.2 * a, E, nu).unwrap();
+        let h = quadratic_h(&k, rx, rx);
+        let s = solve_normal(&k, &h, NormalLoad::Approach(delta), None, 1e-11, 4000).unwrap();
+        ef.push(rel(s.normal_force, fnr));
+        let s = solve_normal(&k, &h, NormalLoad::Force(fnr), None, 1e-11, 4000).unwrap();
+        ed.push(rel(s.approach, delta));
+    }
+    for e in [&ef, &ed] {
+        assert!(e[0] / e[1] > 3.0 && e[1] / e[2] > 3.0, "{e:?}");
+        let order = (e[0] / e[2]).log2() / 2.0;
+        assert!((1.8..2.7).contains(&order), "order {order}: {e:?}");
+    }
+}
+
+fn paper_kernel(l: f64) -> (Kernel, Vec<f64>) {
+    let k = Kernel::new(l, 11e-3, 8e-3, E, 0.3).unwrap();
+    let h = quadratic_h(&k, 0.5, 0.3);
+    (k, h)
+}
+
+#[test]
+fn full_sliding_gives_coulomb_force() {
+    let (k, h) = paper_kernel(1e-3);
+    let n = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000).unwrap();
+    for (cx, cy) in [(0.05, 0.0), (-0.03, 0.04)] {
+        let roll = Rolling {
+            creep_x: cx,
+            creep_y: cy,
+            spin: 0.0,
+            friction: 0.35,
+        };
+        let t = solve_steady(&k, &n.pressure, &roll, None, 1e-10, 1000).unwrap();
+        let ft = t.force_x.hypot(t.force_y);
+        assert!(rel(ft, 0.35 * n.normal_force) < 1e-3, "|Ft| = {ft}");
+        // Opposite to the creepage (force on the wheel opposes its slip).
+        assert!(t.force_x * cx + t.force_y * cy < 0.0);
+        assert_eq!(t.stick_fraction, 0.0);
+    }
+}
+
+#[test]
+fn kalker_c11_circular_and_sign() {
+    // Circular contact, ν = 0.3: C11 = 4.300 (physics-notes §2.1, Kalker Table E.3 on 1/C).
+    // Small creepage (ξ/ξ_sat ≈ 1e-3) so that the linear theory holds; l = a/12.
+    let (rx, nu, fnr) = (0.4, 0.3, 80e3);
+    let (a, b, _, _) = hertz(rx, rx, nu, fnr);
+    let k = Kernel::new(a / 12.0, 1.3 * a, 1.2 * a, E, nu).unwrap();
+    let h = quadratic_h(&k, rx, rx);
+    let n = solve_normal(&k, &h, NormalLoad::Force(fnr), None, 1e-10, 1000).unwrap();
+    let xi = 1e-5;
+    let roll = Rolling {
+        creep_x: xi,
+        creep_y: 0.0,
+        spin: 0.0,
+        friction: 0.35,
+    };
+    let t = solve_steady(&k, &n.pressure, &roll, None, 1e-9, 2000).unwrap();
+    let c11 = -t.force_x / (k.shear_modulus * a * b * xi);
+    assert!(
+        t.force_x < 0.0,
+        "F_x = −G c² C11 ξ must be negative for ξ > 0"
+    );
+    assert!(rel(c11, 4.300) < 0.03, "C11 = {c11}");
+}
+
+#[test]
+fn transient_start_up_reaches_the_steady_solution() {
+    let (k, h) = paper_kernel(1e-3);
+    let n = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000).unwrap();
+    let roll = Rolling {
+        creep_x: 0.002,
+        creep_y: 0.0,
+        spin: 0.0,
+        friction: 0.35,
+    };
+    let steady = solve_steady(&k, &n.pressure, &roll, None, 1e-10, 2000).unwrap();
+    let nn = k.mesh.n();
+    let (mut px, mut py) = (vec![0.0; nn], vec![0.0; nn]);
+    let mut errs = Vec::new();
+    // 2a = 15 mm: the material crosses the patch in 15 steps of 1 mm.
+    for step in 1..=45 {
+        let t =
+            solve_transient(&k, &n.pressure, &roll, Some((&px, &py)), None, 1e-10, 1000).unwrap();
+        if step % 15 == 0 {
+            errs.push(rel(t.force_x, steady.force_x));
+        }
+        px = t.tx;
+        py = t.ty;
+    }
+    // The memory of the start dies out geometrically, about a factor 10 per crossing of the
+    // patch (measured: 0.115, 0.011, 0.00098 after 1, 2, 3 crossings at l = 1 mm).
+    assert!(errs[1] < 0.02 && errs[2] < 2e-3, "{errs:?}");
+    assert!(errs[2] < errs[1] && errs[1] < errs[0], "{errs:?}");
+}
+
+#[test]
+fn non_hertzian_solution_satisfies_complementarity() {
+    // Hertz geometry with a 10 µm, 4 mm sinusoid (the CLI's irregularity): e from an independent
+    // dense product must satisfy p ≥ 0, e ≥ 0 outside contact, |e| small inside.
+    let (k, mut h) = paper_kernel(1e-3);
+    let m = &k.mesh;
+    for (hq, x) in h.iter_mut().zip(&m.x) {
+        *hq += 10e-6 * (2.0 * PI * x / 4e-3).sin();
+    }
+    let s = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 2000).unwrap();
+    let nn = m.n();
+    let d = k.influence_matrix(3, 3).unwrap();
+    let dself = k.tables.get(Block::B33, 0, 0);
+    let scale = dself * s.max_pressure; // the displacement of the largest pressure alone
+    for i in 0..nn {
+        let u: f64 = (0..nn).map(|j| d[i * nn + j] * s.pressure[j]).sum();
+        let e = u + h[i] - s.approach;
+        assert!(s.pressure[i] >= 0.0);
+        assert!((e - s.gap[i]).abs() < 1e-12 * scale);
+        if s.pressure[i] > 0.0 {
+            assert!(e.abs() < 1e-9 * scale, "gap {e} in contact");
+        } else {
+            assert!(e > -1e-9 * scale, "penetration {e}");
+        }
+    }
+    assert!(rel(s.normal_force, 100e3) < 1e-12);
+}
+
+#[test]
+fn two_patches_where_the_gap_has_two_minima() {
+    // Two bumps 8 mm apart along y: h = min of two paraboloids.
+    let k = Kernel::new(0.5e-3, 8e-3, 10e-3, E, 0.3).unwrap();
+    let m = &k.mesh;
+    let h: Vec<f64> = (0..m.n())
+        .map(|q| {
+            let f = |y0: f64| m.x[q].powi(2) / 1.0 + (m.y[q] - y0).powi(2) / 0.2;
+            f(-5e-3).min(f(5e-3))
+        })
+        .collect();
+    let s = solve_normal(&k, &h, NormalLoad::Force(20e3), None, 1e-10, 2000).unwrap();
+    assert!(!s.touches_boundary);
+    // Count connected components of the contact set on the lattice.
+    let mut seen = vec![false; m.n()];
+    let mut comps = 0;
+    for q0 in 0..m.n() {
+        if !s.contact[q0] || seen[q0] {
+            continue;
+        }
+        comps += 1;
+        let mut stack = vec![q0];
+        seen[q0] = true;
+        while let Some(q) = stack.pop() {
+            let (i, j) = m.index[q];
+            for (di, dj) in crate::mesh::NEIGHBOURS {
+                if let Some(r) = m.node_at(i + di, j + dj) {
+                    if s.contact[r] && !seen[r] {
+                        seen[r] = true;
+                        stack.push(r);
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(comps, 2);
+    // By symmetry, each patch carries half the load.
+    let upper: f64 = (0..m.n())
+        .filter(|&q| m.y[q] > 0.0)
+        .map(|q| s.pressure[q])
+        .sum();
+    assert!(rel(upper * m.node_area(), 10e3) < 1e-6);
+}
+
+#[test]
+fn normal_block_is_symmetric_positive_definite() {
+    let k = Kernel::new(1e-3, 5e-3, 4e-3, E, 0.28).unwrap();
+    let n = k.mesh.n();
+    for (i, j) in [(3, 3), (1, 1), (2, 2), (1, 2)] {
+        let d = k.influence_matrix(i, j).unwrap();
+        for a in 0..n {
+            for b in 0..n {
+                assert_eq!(d[a * n + b], d[b * n + a], "block {i}{j} not symmetric");
+            }
+        }
+    }
+    let d = k.influence_matrix(3, 3).unwrap();
+    let m = faer::Mat::<f64>::from_fn(n, n, |a, b| d[a * n + b]);
+    assert!(m.llt(faer::Side::Lower).is_ok(), "Cholesky of D33 failed");
+    let eig = m.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+    let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(min > 0.0, "smallest eigenvalue {min}");
+    // The tangential 2N × 2N block [[D11, D12], [D12, D22]] too.
+    let (d11, d22, d12) = (
+        k.influence_matrix(1, 1).unwrap(),
+        k.influence_matrix(2, 2).unwrap(),
+        k.influence_matrix(1, 2).unwrap(),
+    );
+    let t = faer::Mat::<f64>::from_fn(2 * n, 2 * n, |a, b| {
+        let (ra, ca, rb, cb) = (a / n, a % n, b / n, b % n);
+        match (ra, rb) {
+            (0, 0) => d11[ca * n + cb],
+            (1, 1) => d22[ca * n + cb],
+            _ => d12[ca * n + cb],
+        }
+    });
+    assert!(
+        t.llt(faer::Side::Lower).is_ok(),
+        "Cholesky of the tangential block failed"
+    );
+    // No normal-tangential coupling for identical materials.
+    assert!(k.influence_matrix(1, 3).unwrap().iter().all(|&v| v == 0.0));
+}
+
+#[test]
+fn no_contact_gives_zero_forces() {
+    let (k, h) = paper_kernel(1e-3);
+    let s = solve_normal(&k, &h, NormalLoad::Approach(-1e-6), None, 1e-10, 100).unwrap();
+    assert_eq!(s.normal_force, 0.0);
+    assert!(s.contact.iter().all(|&c| !c));
+    let s0 = solve_normal(&k, &h, NormalLoad::Force(0.0), None, 1e-10, 100).unwrap();
+    assert_eq!(s0.normal_force, 0.0);
+    let roll = Rolling {
+        creep_x: 0.002,
+        creep_y: 0.0,
+        spin: 0.0,
+        friction: 0.35,
+    };
+    let t = solve_transient(&k, &s.pressure, &roll, None, None, 1e-10, 100).unwrap();
+    assert_eq!(
+        (t.force_x, t.force_y, t.spin_moment, t.stick_fraction),
+        (0.0, 0.0, 0.0, 0.0)
+    );
+}
+
+#[test]
+fn contact_reaching_the_edge_is_flagged() {
+    let k = Kernel::new(1e-3, 5e-3, 4e-3, E, 0.3).unwrap();
+    let h = quadratic_h(&k, 0.5, 0.3);
+    let s = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 2000).unwrap();
+    assert!(s.touches_boundary);
+}
+
+#[test]
+fn invalid_input_names_the_field() {
+    let field = |r: Result<Kernel, KernelError>| r.unwrap_err().field().map(str::to_string);
+    assert_eq!(
+        field(Kernel::new(1e-3, 1e-2, 1e-2, E, 0.7)).as_deref(),
+        Some("poisson_ratio")
+    );
+    assert_eq!(
+        field(Kernel::new(1e-3, 1e-2, 1e-2, E, 0.0)).as_deref(),
+        Some("poisson_ratio")
+    );
+    assert_eq!(
+        field(Kernel::new(1e-3, 1e-2, 1e-2, -E, 0.3)).as_deref(),
+        Some("youngs_modulus_Pa")
+    );
+    assert_eq!(
+        field(Kernel::new(-1e-3, 1e-2, 1e-2, E, 0.3)).as_deref(),
+        Some("element_size_m")
+    );
+    let (k, mut h) = paper_kernel(1e-3);
+    let f = |r: crate::Result<crate::NormalResult>| r.unwrap_err().field().map(str::to_string);
+    assert_eq!(
+        f(solve_normal(
+            &k,
+            &h[1..],
+            NormalLoad::Force(1e3),
+            None,
+            1e-10,
+            10
+        ))
+        .as_deref(),
+        Some("h")
+    );
+    assert_eq!(
+        f(solve_normal(
+            &k,
+            &h,
+            NormalLoad::Force(-1e3),
+            None,
+            1e-10,
+            10
+        ))
+        .as_deref(),
+        Some("normal_force_N")
+    );
+    assert_eq!(
+        f(solve_normal(
+            &k,
+            &h,
+            NormalLoad::Approach(f64::NAN),
+            None,
+            1e-10,
+            10
+        ))
+        .as_deref(),
+        Some("approach_m")
+    );
+    assert_eq!(
+        f(solve_normal(&k, &h, NormalLoad::Force(1e3), None, 0.0, 10)).as_deref(),
+        Some("tol")
+    );
+    let s = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000).unwrap();
+    for (roll, name) in [
+        (
+            Rolling {
+                creep_x: 0.0,
+                creep_y: 0.0,
+                spin: 0.0,
+                friction: 0.0,
+            },
+            "friction",
+        ),
+        (
+            Rolling {
+                creep_x: f64::INFINITY,
+                creep_y: 0.0,
+                spin: 0.0,
+                friction: 0.3,
+            },
+            "creepage_x",
+        ),
+        (
+            Rolling {
+                creep_x: 0.0,
+                creep_y: 0.0,
+                spin: f64::NAN,
+                friction: 0.3,
+            },
+            "spin_per_m",
+        ),
+    ] {
+        let e = solve_transient(&k, &s.pressure, &roll, None, None, 1e-10, 10).unwrap_err();
+        assert_eq!(e.field(), Some(name));
+    }
+    let roll = Rolling {
+        creep_x: 0.001,
+        creep_y: 0.0,
+        spin: 0.0,
+        friction: 0.3,
+    };
+    let short = vec![0.0; 3];
+    let e = solve_transient(
+        &k,
+        &s.pressure,
+        &roll,
+        Some((&short, &short)),
+        None,
+        1e-10,
+        10,
+    );
+    assert_eq!(e.unwrap_err().field(), Some("previous_tx"));
+    h[3] = f64::NAN;
+    assert_eq!(
+        f(solve_normal(
+            &k,
+            &h,
+            NormalLoad::Force(1e3),
+            None,
+            1e-10,
+            10
+        ))
+        .as_deref(),
+        Some("h")
+    );
+}
+
+#[test]
+fn non_convergence_reports_iterations_and_residual() {
+    let (k, h) = paper_kernel(1e-3);
+    match solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 3) {
+        Err(KernelError::Convergence {
+            iterations,
+            residual,
+            tolerance,
+            ..
+        }) => {
+            assert_eq!(iterations, 3);
+            assert!(residual > tolerance && residual.is_finite());
+        }
+        other => panic!("expected a convergence error, got {other:?}"),
+    }
+    let s = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000).unwrap();
+    let roll = Rolling {
+        creep_x: 0.002,
+        creep_y: 0.0,
+        spin: 0.0,
+        friction: 0.35,
+    };
+    let e = solve_transient(&k, &s.pressure, &roll, None, None, 1e-10, 2).unwrap_err();
+    assert!(matches!(e, KernelError::Convergence { iterations: 2, .. }));
+}
+
+#[test]
+fn warm_start_reduces_normal_iterations() {
+    let (k, h) = paper_kernel(1e-3);
+    let cold = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000).unwrap();
+    let h2: Vec<f64> = h
+        .iter()
+        .zip(&k.mesh.x)
+        .map(|(v, x)| v + 1e-7 * x / 1e-2)
+        .collect();
+    let warm = solve_normal(
+        &k,
+        &h2,
+        NormalLoad::Force(100e3),
+        Some(&cold.pressure),
+        1e-10,
+        1000,
+    )
+    .unwrap();
+    let cold2 = solve_normal(&k, &h2, NormalLoad::Force(100e3), None, 1e-10, 1000).unwrap();
+    assert!(
+        warm.iterations < cold2.iterations,
+        "{} vs {}",
+        warm.iterations,
+        cold2.iterations
+    );
+    for q in 0..k.mesh.n() {
+        assert!((warm.pressure[q] - cold2.pressure[q]).abs() < 1e-8 * cold2.max_pressure);
+    }
+}
