@@ -154,7 +154,7 @@ class SpectralPeak:
     amplitude_m: float
     line: int
     line_wavelength_m: float
-    frequency_Hz: float | None  # noqa: N815 - unit in the name (project rule)
+    frequency_Hz: float | None
 
 
 def _window(name: str, n: int) -> tuple[FloatArray, float]:

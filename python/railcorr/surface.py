@@ -443,7 +443,7 @@ class RoughnessSpectrum:
     """
 
     band_k: IntArray
-    level_dB: FloatArray  # noqa: N815 - unit in the name (project rule)
+    level_dB: FloatArray
     source: str = ""
 
     def __post_init__(self) -> None:

@@ -1,0 +1,75 @@
+"""The calibrated default wheelset against the paper (Table 4 crossings; Table 2 as reached)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from railcorr.wheelset import (
+    build_wheelset,
+    campbell,
+    default_config,
+    fe_mass_properties,
+    find_crossings,
+    polygon_mass_properties,
+)
+
+# Paper, Table 4 / §4.1: B-F at 142 km/h and 360.8 Hz, B-B at 198 km/h and 352.5 Hz.
+TABLE4 = {"forward": (142.0, 360.8), "backward": (198.0, 352.5)}
+
+
+def table4_crossings(b, speeds: np.ndarray) -> dict[str, list]:  # type: ignore[no-untyped-def]
+    """Crossings of the backward (0,2) wheel lines with the forward/backward 3rd bending lines."""
+    cb = campbell(b.model, speeds)
+    out: dict[str, list] = {"forward": [], "backward": []}
+    for x in find_crossings(cb, 300.0, 420.0):
+        names = " | ".join(x.modes)
+        if "wheel (0,2)" in names and "backward" in names.split("wheel (0,2)")[1].split("|")[0]:
+            for whirl in out:
+                if f"bending 3 {whirl}" in names:
+                    out[whirl].append(x)
+    return out
+
+
+def check(found: dict[str, list], speed_rel: float, f_rel: float) -> None:
+    for whirl, (V, f) in TABLE4.items():
+        assert found[whirl], whirl
+        for x in found[whirl]:  # the sym and anti (0,2) lines are 0.01 Hz apart: both must match
+            assert x.speed_kmh == pytest.approx(V, rel=speed_rel), (whirl, x)
+            assert x.f_Hz == pytest.approx(f, rel=f_rel), (whirl, x)
+            assert x.wavelength_m == pytest.approx(x.speed_kmh / 3.6 / x.f_Hz)
+
+
+def test_default_config_is_valid_and_documented_positions() -> None:
+    cfg = default_config()
+    assert cfg.dimensions is not None
+    assert cfg.dimensions.rolling_radius_m == 0.5 and cfg.dimensions.rolling_circle_m == 0.75
+    mp = polygon_mass_properties(cfg.polygon_array(), cfg.material.density, cfg.point_masses())
+    # Table 2 cannot all be met with the Table 4 crossings (docs/wheelset.md, "Calibration"):
+    # reached I_axial = 163.7 kg m² (−3.1 %), I_transverse = 852 kg m², m = 1627 kg. Guard the
+    # calibrated values against accidental edits of the default file.
+    assert mp.inertia_axial == pytest.approx(163.7, rel=0.002)
+    assert mp.inertia_transverse == pytest.approx(851.7, rel=0.002)
+    assert mp.mass == pytest.approx(1626.7, rel=0.002)
+
+
+def test_default_crossings_coarse_mesh() -> None:
+    """Coarse mesh, n = 1, 2 (fast): the mesh error moves the crossing speeds by a few %, hence
+    10 % here; the default-mesh check against the issue's 5 % is the slow test below."""
+    b = build_wheelset(
+        max_harmonic=2, max_frequency_Hz=700.0, mesh_size=0.04, corner_mesh_size=0.012
+    )
+    check(table4_crossings(b, np.arange(0.0, 251.0, 5.0)), 0.10, 0.02)
+
+
+@pytest.mark.slow
+def test_default_wheelset_table4_and_mass() -> None:
+    """Full default model (n = 0..4 to 2.5 kHz, default mesh): Table 4 within 5 % / 2 %.
+
+    16–35 s on the shared CI VM depending on load, hence marked slow."""
+    b = build_wheelset()
+    check(table4_crossings(b, np.arange(0.0, 251.0, 1.0)), 0.05, 0.02)
+    fe = fe_mass_properties(b.modes)
+    ref = polygon_mass_properties(b.config.polygon_array(), 7850.0, b.config.point_masses())
+    assert fe.mass == pytest.approx(ref.mass, rel=1e-6)
+    assert fe.inertia_transverse == pytest.approx(ref.inertia_transverse, rel=1e-6)
