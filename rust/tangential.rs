@@ -53,7 +53,8 @@ pub struct TangentialResult {
 }
 
 fn project(px: f64, py: f64, g: f64) -> (f64, f64) {
-    let m = (px * px + py * py).sqrt();
+    // hypot: no overflow for huge tractions (a silent inf would pass the convergence test).
+    let m = px.hypot(py);
     if m <= g {
         (px, py)
     } else if m > 0.0 {
@@ -189,7 +190,8 @@ fn transient_core(
             residual = change / gmax;
         }
     }
-    if residual > tol {
+    // A NaN residual is not converged either: never report a NaN state as a solution.
+    if residual.is_nan() || residual > tol {
         return Err(KernelError::Convergence {
             solver: "tangential contact (projected Gauss-Seidel)".into(),
             iterations: sweeps,
@@ -475,7 +477,8 @@ pub fn solve_steady(
         for q in 0..n {
             (px[q], py[q]) = project(next[q], next[n + q], g[q]);
         }
-        inner_tol = (0.1 * change).clamp(0.1 * tol, 1e-2);
+        // Lower bound kept below the upper one for any tol (clamp panics otherwise).
+        inner_tol = (0.1 * change).clamp((0.1 * tol).min(1e-2), 1e-2);
     }
     Err(KernelError::Convergence {
         solver: "steady rolling (stationary limit of transient steps)".into(),

@@ -330,3 +330,14 @@ def test_transient_bad_input_names_the_field() -> None:
             roll.step(**kwargs)  # type: ignore[arg-type]
         assert field in str(err.value)
     assert roll.step_count == 0  # a failed step leaves the state untouched
+
+
+def test_loose_tolerance_steady_solve_does_not_panic() -> None:
+    """Regression: a steady solve with tol > 0.1 once panicked in the kernel (clamp bounds)."""
+    mat = rc.Material(youngs_modulus_Pa=210e9, poisson_ratio=0.3)
+    geo = rc.Geometry(curvature_radius_x_m=0.5, curvature_radius_y_m=0.3)
+    hz = rc.hertz_for(geo, mat, normal_force_N=100e3)
+    mesh = rc.ContactMesh(rc.PotentialArea.from_hertz(1.5e-3, hz), mat)
+    normal = rc.solve_normal(mesh, mesh.undeformed_distance(geo), normal_force_N=100e3)
+    tang = rc.solve_tangential(mesh, normal, friction=0.35, creepage_x=0.05, steady=True, tol=0.5)
+    assert np.isfinite(tang.force_x_N) and tang.force_x_N < 0.0

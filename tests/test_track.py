@@ -582,6 +582,9 @@ def test_state_layout_and_rail_selection() -> None:
     assert np.abs(lay.sleeper_u(y)[0]).max() == 0.0 and lay.sleeper_u(y)[1].sum() > 0.0
     kin = half.rail_kinematics(y, [2.0, 2.0], [0, 1])
     assert kin.w_m[0] == 0.0 and kin.w_m[1] > 0.0
+    # a boolean rail selector is an index, not a mask (both calls read rails 0 and 1)
+    kin_bool = half.rail_kinematics(y, [2.0, 2.0], np.array([False, True]))
+    np.testing.assert_array_equal(kin_bool.w_m, kin.w_m)
     # rigid sleeper, equal loads on both rails: pure bounce, no roll
     rigid = _track(TrackParameters())
     y = rigid.static_state([50e3, 50e3], [2.0, 2.0], [0, 1])

@@ -375,9 +375,15 @@ def test_receptance_reciprocity(small_wheelset) -> None:  # type: ignore[no-unty
     Hm = m.receptance(f, -150.0)
     np.testing.assert_allclose(Hp, np.transpose(Hm, (0, 2, 1)), atol=1e-10 * np.abs(Hp).max())
     assert np.abs(Hp - H0).max() > 1e-3 * np.abs(H0).max()  # rotation does change it
-    # Static journal load: Q = Φ_jᵀ F, vertical rigid translation gets the full 200 kN.
+    # Static journal load: Q = Φ_jᵀ F. Projected on the mass-normalised rigid translations
+    # (φ = e/√M, a pair spanning x and z), the generalised force carries the whole 200 kN:
+    # Σ Q_i² over that pair = F_total² / M, with M the FE mass (independent of the labels' basis).
     Q = m.static_journal_force(100e3)
     assert np.all(np.isfinite(Q))
+    trans = small_wheelset.labels.label == "rigid translation"
+    assert trans.sum() == 2
+    M = fe_mass_properties(small_wheelset.modes).mass
+    np.testing.assert_allclose(np.sum(Q[trans] ** 2), (200e3) ** 2 / M, rtol=1e-8)
 
 
 # ------------------------------------------------------------------------------------------

@@ -53,13 +53,15 @@ def test_default_config_is_valid_and_documented_positions() -> None:
     assert mp.mass == pytest.approx(1626.7, rel=0.002)
 
 
-def test_default_crossings_coarse_mesh() -> None:
-    """Coarse mesh, n = 1, 2 (fast): the mesh error moves the crossing speeds by a few %, hence
-    10 % here; the default-mesh check against the issue's 5 % is the slow test below."""
-    b = build_wheelset(
-        max_harmonic=2, max_frequency_Hz=700.0, mesh_size=0.04, corner_mesh_size=0.012
-    )
-    check(table4_crossings(b, np.arange(0.0, 251.0, 5.0)), 0.10, 0.02)
+def test_default_crossings_default_mesh() -> None:
+    """Table 4 within the issue's 5 % (speed) / 2 % (frequency) on the default mesh.
+
+    Only harmonics n ≤ 2 are built: the crossing modes are n = 1 (3rd bending) and n = 2 (wheel
+    (0,2)), and Fourier harmonics are uncoupled in the axisymmetric model (G̃ couples only the
+    two members of one n), so the crossings equal those of the full n = 0…4 model (slow test)
+    at a third of the cost (~9 s)."""
+    b = build_wheelset(max_harmonic=2, max_frequency_Hz=700.0)
+    check(table4_crossings(b, np.arange(0.0, 251.0, 1.0)), 0.05, 0.02)
 
 
 @pytest.mark.slow

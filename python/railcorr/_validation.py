@@ -7,6 +7,7 @@ allowed. Use them in ``__post_init__`` of frozen dataclasses and when reading TO
 from __future__ import annotations
 
 import math
+import numbers
 import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -17,7 +18,8 @@ from railcorr.errors import ConfigError
 
 def as_float(field: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise naming ``field``."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    # numbers.Real admits numpy scalars (np.float32, np.int64) as well as int and float.
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(field, f"expected a number, got {value!r}")
     x = float(value)
     if not math.isfinite(x):
@@ -63,14 +65,21 @@ def in_range(
 
 def integer(field: str, value: Any, *, minimum: int | None = None) -> int:
     """An int (not a bool), optionally >= ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
-            value = int(value)
-        else:
-            raise ConfigError(field, f"expected an integer, got {value!r}")
-    if minimum is not None and value < minimum:
+    n: int
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        n = int(value)
+    elif (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+        and float(value).is_integer()
+    ):
+        n = int(float(value))
+    else:
+        raise ConfigError(field, f"expected an integer, got {value!r}")
+    if minimum is not None and n < minimum:
         raise ConfigError(field, f"must be >= {minimum}, got {value!r}")
-    return int(value)
+    return n
 
 
 def choice(field: str, value: Any, allowed: Iterable[str]) -> str:

@@ -358,6 +358,8 @@ class CyclicTrack:
         else:
             x = np.asarray(positions_m, dtype=float)
             r = np.asarray(rails)
+        # An integer index, never a boolean mask (rails=[False, True] must read rails 0 and 1).
+        r = r.astype(np.int64)
         lay = self.layout
         q = lay.rail_q(y)[r]
         qd = lay.rail_q_dot(y)[r]

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railcorr import _validation as v
+from railcorr.errors import ConfigError
 from railcorr.wheelset.fe import (
     FloatArray,
     ModeLabels,
@@ -237,8 +238,8 @@ class WheelsetModel:
         return np.diag(2.0 * self.damping_ratio * self.modes.omega)
 
     def omega_rad_s(self, speed_kmh: float) -> float:
-        """Ω = V / r0 (rad/s) for a speed in km/h."""
-        return float(speed_kmh) / 3.6 / self.rolling_radius
+        """Ω = V / r0 (rad/s) for a speed in km/h (finite; negative = running backwards)."""
+        return v.as_float("speed_kmh", speed_kmh) / 3.6 / self.rolling_radius
 
     def dynamic_matrix(self, f_Hz: float, speed_kmh: float) -> ComplexArray:
         """Z(ω) = −ω² I + iω(D − 2ΩG̃) + K̃ + Ω²C̃ (modal, 1/s²)."""
@@ -257,6 +258,9 @@ class WheelsetModel:
         ``H = Φ_c Z(ω)⁻¹ Φ_cᵀ`` with Eulerian (space-fixed) displacements.
         """
         f = np.atleast_1d(np.asarray(f_Hz, dtype=float))
+        if not np.all(np.isfinite(f)) or np.any(f <= 0.0):
+            # f = 0 is singular: the free-free wheelset has rigid-body modes.
+            raise ConfigError("f_Hz", "frequencies must be finite and > 0 (free-free wheelset)")
         Phi = self.contact_phi.reshape(6, -1)
         out = np.empty((len(f), 6, 6), dtype=complex)
         for k, fk in enumerate(f):
@@ -269,12 +273,23 @@ class WheelsetModel:
 
     def contact_velocities(self, q: FloatArray, qd: FloatArray, speed_kmh: float) -> FloatArray:
         """Elastic material velocities (2, 3) m/s at the fixed contact points:
-        v = Φ q̇ + Ω Φ_θ q (the convective term included; rigid rolling not included)."""
+        v = Φ q̇ + Ω Φ_θ q (the convective term included; rigid rolling not included).
+
+        Use the x and y components for the creepages (they need the velocity of the wheel's
+        material). The z component is the velocity of the particle passing the contact point,
+        *not* the rate of change of the wheel–rail gap: for the gap use
+        :meth:`contact_normal_rate` (Φ_z q̇ at the fixed point — an axisymmetric rigid spin or a
+        torsional twist does not move the surface, yet contributes Ω Φ_θ q here)."""
         Om = self.omega_rad_s(speed_kmh)
         return np.asarray(
             np.einsum("pcm,m->pc", self.contact_phi, qd)
             + Om * np.einsum("pcm,m->pc", self.contact_phi_theta, q)
         )
+
+    def contact_normal_rate(self, qd: FloatArray) -> FloatArray:
+        """Rate of the Eulerian surface displacement at the fixed contact points, (2, 3) m/s:
+        d/dt [Φ(x_c) q] = Φ(x_c) q̇. Its z component is what the normal gap sees."""
+        return np.asarray(np.einsum("pcm,m->pc", self.contact_phi, qd))
 
     def generalized_force(
         self, contact_forces_N: FloatArray, journal_forces_N: FloatArray | None = None
