@@ -551,6 +551,37 @@ mod tests {
     }
 
     #[test]
+    fn integrator_has_the_kernels_point_symmetries() {
+        // Computed independently for P and its images (not read from a mirrored table): the
+        // pyramid is symmetric under P -> -P and under y -> -y, and the kernels are even in x and y
+        // except A12 = nu x y / r^3, odd in each. Both integration rules, off-lattice points.
+        let integ = Integrator::new(G, NU);
+        let l = 1e-3;
+        for &(px, py) in &[
+            (0.31e-3, 0.17e-3),
+            (1.7e-3, -0.9e-3),
+            (7.3e-3, 2.2e-3),
+            (0.0, 0.6e-3),
+        ] {
+            let c = integ.pyramid(l, px, py);
+            let minus = integ.pyramid(l, -px, -py);
+            let mirror = integ.pyramid(l, px, -py);
+            let scale = c.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+            for b in 0..4 {
+                assert!(
+                    (c[b] - minus[b]).abs() <= 1e-11 * scale,
+                    "P -> -P, block {b}"
+                );
+                let sign = if b == 3 { -1.0 } else { 1.0 };
+                assert!(
+                    (c[b] - sign * mirror[b]).abs() <= 1e-11 * scale,
+                    "y -> -y, block {b}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn self_coefficient_matches_closed_form() {
         // physics-notes §3.3: D_II,33 = (1−ν)/(πG) · 3√3 ln√3 · l (derived there, exact).
         let integ = Integrator::new(G, NU);

@@ -111,10 +111,11 @@ impl Kernel {
     /// Dense (N, N) block, row-major (row = field node I, column = load node J).
     pub fn influence_matrix(&self, i: usize, j: usize) -> Result<Vec<f64>> {
         let n = self.mesh.n();
-        if n > 20000 {
+        // 8000 nodes = 512 MB of f64: the dense form is for tests and inspection only.
+        if n > 8000 {
             return Err(KernelError::config(
                 "n_nodes",
-                format!("dense influence matrix of {n} x {n} is too large (> 20000 nodes)"),
+                format!("dense influence matrix of {n} x {n} is too large (> 8000 nodes)"),
             ));
         }
         let b = Self::block(i, j)?;

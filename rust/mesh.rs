@@ -45,6 +45,9 @@ pub fn position(l: f64, i: i64, j: i64) -> (f64, f64) {
     )
 }
 
+/// Largest potential area accepted (nodes, boundary included).
+pub const MAX_NODES: usize = 200_000;
+
 impl Mesh {
     /// Build the potential area of half-length `half_length` (m, along x) and half-width
     /// `half_width` (m, along y) with element side `l` (m).
@@ -52,13 +55,17 @@ impl Mesh {
         check_positive("element_size_m", l)?;
         check_positive("half_length_m", half_length)?;
         check_positive("half_width_m", half_width)?;
-        let nmax = (half_length / l).max(half_width / l);
-        if nmax > 2000.0 {
+        // Cap the size before allocating: the node count (not one extent) sets memory and the
+        // set-up time (~10 µs per lattice offset); 200 000 nodes is ~30× the finest paper mesh.
+        let est_nodes =
+            (2.0 * half_length / l + 1.0) * (2.0 * half_width / (0.5 * 3f64.sqrt() * l) + 1.0);
+        if est_nodes > MAX_NODES as f64 {
             return Err(KernelError::config(
                 "element_size_m",
                 format!(
-                    "{l} m gives more than 2000 elements across the potential area \
-                     (half_length_m {half_length}, half_width_m {half_width}); use a larger element"
+                    "{l} m gives about {est_nodes:.0} nodes in the potential area (half_length_m \
+                     {half_length}, half_width_m {half_width}); at most {MAX_NODES} are allowed: \
+                     use a larger element or a smaller area"
                 ),
             ));
         }
@@ -234,5 +241,12 @@ mod tests {
             Mesh::new(1e-3, 0.9e-3, 0.9e-3).unwrap_err().field(),
             Some("half_length_m")
         );
+        // A typo in the element size must not allocate gigabytes: ~1.3e7 nodes are refused ...
+        assert_eq!(
+            Mesh::new(1e-5, 0.02, 0.02).unwrap_err().field(),
+            Some("element_size_m")
+        );
+        // ... while a fine mesh well inside the cap (~1e5 nodes) is built.
+        assert!(Mesh::new(0.1e-3, 0.02, 0.012).is_ok());
     }
 }

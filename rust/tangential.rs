@@ -454,7 +454,21 @@ pub fn solve_steady(
             Some((&px, &py)),
             inner_tol,
             max_iter,
-        )?;
+        )
+        // Report the steady solve's totals and the caller's tolerance, not the inner step's.
+        .map_err(|e| match e {
+            KernelError::Convergence {
+                iterations,
+                residual,
+                ..
+            } => KernelError::Convergence {
+                solver: "steady rolling (an inner transient step)".into(),
+                iterations: sweeps + iterations,
+                residual,
+                tolerance: tol,
+            },
+            other => other,
+        })?;
         sweeps += s.iterations;
         change = if gmax > 0.0 {
             (0..n)

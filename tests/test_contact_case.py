@@ -260,6 +260,8 @@ def test_potential_area_sizing() -> None:
         ({"rolling__creepage": 0.002}, "rolling.creepage"),
         ({"meshes__element_size_m": 1e-3}, "meshes"),  # unknown table
         ({"solver__max_iterations": 0}, "solver.max_iterations"),
+        ({"solver__max_iterations": 2**70}, "solver.max_iterations"),  # once an OverflowError
+        ({"solver__tolerance": 0.5 + 0.5}, "solver.tolerance"),
     ],
 )
 def test_bad_input_names_the_field(changes: dict[str, Any], field: str) -> None:

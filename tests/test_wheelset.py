@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -431,6 +433,24 @@ def test_bad_values_name_the_field(key: str, value: float) -> None:
     assert e.value.field == f"wheelset.{key}"
 
 
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"rolling_radius_m": 0.45}, "rolling_radius_m"),  # inside the rim, not on the tread
+        ({"contact_y_m": 5.0}, "contact_y_m"),
+        ({"journal_y_m": 9.0}, "journal_y_m"),
+    ],
+)
+def test_polygon_positions_must_lie_on_the_solid(change: dict[str, float], field: str) -> None:
+    """A user polygon: the contact point must be on the tread and the journals on the solid."""
+    path = Path(__file__).resolve().parent.parent / "examples" / "wheelset_polygon.toml"
+    table = tomllib.loads(path.read_text())["wheelset"]
+    config_from_table(table)  # the example itself is consistent
+    with pytest.raises(ConfigError) as e:
+        config_from_table({**table, **change})
+    assert e.value.field == f"wheelset.{field}"
+
+
 def test_unknown_key_and_inconsistent_dimensions() -> None:
     with pytest.raises(ConfigError) as e:
         config_from_table({"web_thicknes_m": 0.03})
@@ -491,9 +511,6 @@ def test_cli_bad_input_exit_2(tmp_path, capsys) -> None:  # type: ignore[no-unty
 
 def test_polygon_config_t6_end_to_end() -> None:
     """A non-rectilinear polygon wheelset (T6 path): modes, contact functions, Campbell."""
-    import tomllib
-    from pathlib import Path
-
     path = Path(__file__).resolve().parent.parent / "examples" / "wheelset_polygon.toml"
     table = tomllib.loads(path.read_text())["wheelset"]
     table.update(mesh_size_m=0.05, max_harmonic=2, max_frequency_Hz=800.0)

@@ -63,8 +63,10 @@ def in_range(
     return x
 
 
-def integer(field: str, value: Any, *, minimum: int | None = None) -> int:
-    """An int (not a bool), optionally >= ``minimum``."""
+def integer(
+    field: str, value: Any, *, minimum: int | None = None, maximum: int | None = None
+) -> int:
+    """An int (not a bool), optionally within [``minimum``, ``maximum``]."""
     n: int
     if isinstance(value, numbers.Integral) and not isinstance(value, bool):
         n = int(value)
@@ -79,6 +81,8 @@ def integer(field: str, value: Any, *, minimum: int | None = None) -> int:
         raise ConfigError(field, f"expected an integer, got {value!r}")
     if minimum is not None and n < minimum:
         raise ConfigError(field, f"must be >= {minimum}, got {value!r}")
+    if maximum is not None and n > maximum:
+        raise ConfigError(field, f"must be <= {maximum}, got {value!r}")
     return n
 
 

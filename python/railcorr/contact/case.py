@@ -25,6 +25,7 @@ from railcorr import _validation as v
 from railcorr._io import provenance
 from railcorr.contact.kernel import (
     DEFAULT_MARGIN,
+    MAX_ITERATIONS,
     ContactMesh,
     Geometry,
     Irregularity,
@@ -121,8 +122,8 @@ class SolverSpec:
     max_iterations: int = 1000
 
     def __post_init__(self) -> None:
-        v.in_range("solver.tolerance", self.tolerance, 0.0, 1.0, low_open=True)
-        v.integer("solver.max_iterations", self.max_iterations, minimum=1)
+        v.in_range("solver.tolerance", self.tolerance, 0.0, 1.0, low_open=True, high_open=True)
+        v.integer("solver.max_iterations", self.max_iterations, minimum=1, maximum=MAX_ITERATIONS)
 
 
 @dataclass(frozen=True)
@@ -249,7 +250,10 @@ def parse_case(data: dict[str, Any]) -> ContactCase:
         solver = SolverSpec(
             tolerance=_num_or("solver", sv, "tolerance", 1e-10),
             max_iterations=v.integer(
-                "solver.max_iterations", sv.get("max_iterations", 1000), minimum=1
+                "solver.max_iterations",
+                sv.get("max_iterations", 1000),
+                minimum=1,
+                maximum=MAX_ITERATIONS,
             ),
         )
     return ContactCase(

@@ -37,6 +37,8 @@ BoolArray = NDArray[np.bool_]
 #: leaves room for non-Hertzian patches (irregularities of ~10 µm on a ~100 µm approach) without
 #: inflating N much (N grows with margin²).
 DEFAULT_MARGIN = 1.3
+# Iteration cap allowed for the kernel's solvers: larger values are a typo (and overflow i64).
+MAX_ITERATIONS = 10_000_000
 #: Extra element sides added to the automatic sizes: the unknowns are the inner nodes (all six
 #: neighbours in the area), and a contact node next to the boundary is flagged as touching it.
 _EXTRA_ELEMENTS = 2.0
@@ -570,7 +572,7 @@ def solve_normal(
         normal_force_N=normal_force_N,
         initial_pressure=p0,
         tol=tol,
-        max_iter=max_iter,
+        max_iter=v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS),
     )
     res = _normal_from_core(mesh, sol, time.perf_counter() - t0)
     if res.touches_boundary and not allow_boundary_contact:
@@ -643,7 +645,7 @@ def solve_tangential(
         initial_tx=init_x,
         initial_ty=init_y,
         tol=tol,
-        max_iter=max_iter,
+        max_iter=v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS),
     )
     return _tangential_from_core(sol, time.perf_counter() - t0)
 
@@ -706,7 +708,7 @@ class TransientRolling:
         self.mesh = mesh
         self.friction = v.positive("friction", friction)
         self.tol = v.positive("tol", tol)
-        self.max_iter = v.integer("max_iter", max_iter, minimum=1)
+        self.max_iter = v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS)
         self._normal: NormalResult | None = None
         self._tangential: TangentialResult | None = None
         self._step = 0

@@ -152,6 +152,7 @@ def config_from_table(table: dict[str, Any], *, use_defaults: bool = True) -> Wh
     }
     if poly_mode:
         poly = validate_polygon(merged["polygon_zr_m"])
+        _check_polygon_positions(p, poly, merged, common["rolling_radius"])
         return WheelsetConfig(
             polygon=tuple((float(a), float(b)) for a, b in poly),
             contact_y=float(merged.get("contact_y_m", 0.75)),
@@ -162,6 +163,50 @@ def config_from_table(table: dict[str, Any], *, use_defaults: bool = True) -> Wh
     dims = {k: float(merged[k]) for k in _DIM_KEYS if k in merged}
     dims["rolling_radius_m"] = common["rolling_radius"]
     return WheelsetConfig(dimensions=WheelsetDimensions(**dims), **common)
+
+
+def _outer_radius_at(poly: np.ndarray, z: float) -> float | None:
+    """Largest r where the polygon's boundary crosses the plane z (None if it does not)."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    lo, hi = np.minimum(a[:, 0], b[:, 0]), np.maximum(a[:, 0], b[:, 0])
+    hit = (lo <= z) & (z <= hi)
+    if not hit.any():
+        return None
+    a, b = a[hit], b[hit]
+    dz = b[:, 0] - a[:, 0]
+    t = np.where(np.abs(dz) > 0.0, (z - a[:, 0]) / np.where(dz == 0.0, 1.0, dz), 0.0)
+    r = a[:, 1] + t * (b[:, 1] - a[:, 1])
+    r = np.where(np.abs(dz) > 0.0, r, np.maximum(a[:, 1], b[:, 1]))
+    return float(r.max())
+
+
+def _check_polygon_positions(
+    prefix: str, poly: np.ndarray, merged: dict[str, Any], rolling_radius: float
+) -> None:
+    """With a user polygon: the contact points (±contact_y_m, rolling_radius_m) must lie on the
+    tread (the outer boundary) and the journals (±journal_y_m) inside the solid's axial extent —
+    otherwise Ω = V/r0 and the contact-point modal values would silently be wrong."""
+    zmax = float(np.max(np.abs(poly[:, 0])))
+    cy = v.positive(prefix + "contact_y_m", merged.get("contact_y_m", 0.75))
+    if cy > zmax:
+        raise ConfigError(
+            prefix + "contact_y_m", f"{cy} m is outside the polygon (|z| <= {zmax:g} m)"
+        )
+    if "journal_y_m" in merged:
+        jy = v.positive(prefix + "journal_y_m", merged["journal_y_m"])
+        if jy > zmax:
+            raise ConfigError(
+                prefix + "journal_y_m", f"{jy} m is outside the polygon (|z| <= {zmax:g} m)"
+            )
+    for z in (-cy, cy):
+        r_out = _outer_radius_at(poly, z)
+        # 0.1 mm: far below any tread detail that matters, far above round-off of the input.
+        if r_out is None or abs(r_out - rolling_radius) > 1e-4:
+            raise ConfigError(
+                prefix + "rolling_radius_m",
+                f"{rolling_radius} m does not lie on the polygon's tread at z = {z:g} m "
+                f"(outer radius there {r_out} m); the contact point must be on the surface",
+            )
 
 
 def load_config(path: str | Path | None = None) -> WheelsetConfig:
