@@ -30,6 +30,9 @@
 use crate::mesh::{position, Mesh};
 use std::f64::consts::PI;
 
+/// Small fixed-size geometry of the lattice (vertices, normals, field points): nalgebra.
+type V2 = nalgebra::Vector2<f64>;
+
 /// 16-point Gauss–Legendre nodes and weights on [−1, 1] (Newton on P16, done once per table).
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; n];
@@ -141,35 +144,29 @@ impl Integrator {
     /// Exact radial integration over the signed sub-triangles with apex at P (notes §3.3).
     pub fn pyramid_exact(&self, l: f64, px: f64, py: f64) -> Coeffs {
         let h0 = 0.5 * 3f64.sqrt() * l; // distance of the centre to the hexagon's edges
-        let v: Vec<(f64, f64)> = (0..6)
-            .map(|k| {
-                let a = k as f64 * PI / 3.0;
-                (l * a.cos(), l * a.sin())
-            })
-            .collect();
+        let p = V2::new(px, py);
+        let v: [V2; 6] = std::array::from_fn(|k| {
+            let a = k as f64 * PI / 3.0;
+            V2::new(l * a.cos(), l * a.sin())
+        });
         let mut s = [0.0; 4];
         for k in 0..6 {
-            let a = v[k];
-            let b = v[(k + 1) % 6];
+            let (a, b) = (v[k], v[(k + 1) % 6]);
             // Load on this triangle: 1 at the centre, 0 on the edge a-b: λ = 1 − n·q/h0.
             let na = (k as f64 + 0.5) * PI / 3.0;
-            let (nx, ny) = (na.cos(), na.sin());
-            let lam_p = 1.0 - (nx * px + ny * py) / h0;
-            let g = (-nx / h0, -ny / h0);
-            let tri = [(0.0, 0.0), a, b];
+            let n = V2::new(na.cos(), na.sin());
+            let lam_p = 1.0 - n.dot(&p) / h0;
+            let g = -n / h0;
+            let tri = [V2::zeros(), a, b];
             for e in 0..3 {
-                let q1 = tri[e];
-                let q2 = tri[(e + 1) % 3];
-                let (ax, ay) = (q1.0 - px, q1.1 - py);
-                let (bx, by) = (q2.0 - px, q2.1 - py);
-                let cross = ax * by - ay * bx; // twice the signed area of (P, q1, q2)
-                let len = ((q2.0 - q1.0).powi(2) + (q2.1 - q1.1).powi(2)).sqrt();
-                let h = cross.abs() / len;
+                let (q1, q2) = (tri[e], tri[(e + 1) % 3]);
+                let (da, db) = (q1 - p, q2 - p);
+                let cross = da.perp(&db); // twice the signed area of (P, q1, q2)
+                let h = cross.abs() / (q2 - q1).norm();
                 if h <= 1e-12 * l {
                     continue; // P on the line of this edge: degenerate, zero area
                 }
-                let sign = cross.signum();
-                self.sub_triangle(ax, ay, bx, by, h, lam_p, g, sign, &mut s);
+                self.sub_triangle(da, db, h, lam_p, g, cross.signum(), &mut s);
             }
         }
         [
@@ -181,28 +178,17 @@ impl Integrator {
     }
 
     /// ∫ f(θ)[λ_P R + (g·e_θ) R²/2] dθ over the sub-triangle with apex P and far vertices
-    /// A = P + (ax, ay), B = P + (bx, by) at distance h from P; accumulated with `sign` into
+    /// P + `a`, P + `b` at distance h from P; accumulated with `sign` into
     /// s = [∫1, ∫((1−ν)+ν c²), ∫((1−ν)+ν s²), ∫ν c s] (times the common bracket).
     #[allow(clippy::too_many_arguments)]
-    fn sub_triangle(
-        &self,
-        ax: f64,
-        ay: f64,
-        bx: f64,
-        by: f64,
-        h: f64,
-        lam_p: f64,
-        g: (f64, f64),
-        sign: f64,
-        s: &mut [f64; 4],
-    ) {
+    fn sub_triangle(&self, a: V2, b: V2, h: f64, lam_p: f64, g: V2, sign: f64, s: &mut [f64; 4]) {
         // Foot of the perpendicular from P on the line AB.
-        let (ex, ey) = (bx - ax, by - ay);
-        let t = -(ax * ex + ay * ey) / (ex * ex + ey * ey);
-        let (fx, fy) = (ax + t * ex, ay + t * ey);
-        let thn = fy.atan2(fx);
-        let wrap = |a: f64| -> f64 {
-            let mut d = a - thn;
+        let e = b - a;
+        let t = -a.dot(&e) / e.norm_squared();
+        let foot = a + e * t;
+        let thn = foot.y.atan2(foot.x);
+        let wrap = |ang: f64| -> f64 {
+            let mut d = ang - thn;
             while d > PI {
                 d -= 2.0 * PI;
             }
@@ -211,8 +197,8 @@ impl Integrator {
             }
             d
         };
-        let p1 = wrap(ay.atan2(ax));
-        let p2 = wrap(by.atan2(bx));
+        let p1 = wrap(a.y.atan2(a.x));
+        let p2 = wrap(b.y.atan2(b.x));
         let (lo, hi) = if p1 < p2 { (p1, p2) } else { (p2, p1) };
         self.panel(lo, hi, thn, h, lam_p, g, sign, s);
     }
@@ -225,7 +211,7 @@ impl Integrator {
         thn: f64,
         h: f64,
         lam_p: f64,
-        g: (f64, f64),
+        g: V2,
         sign: f64,
         s: &mut [f64; 4],
     ) {
@@ -242,7 +228,7 @@ impl Integrator {
             let phi = mid + half * x;
             let r = h / phi.cos();
             let (sn, cs) = (thn + phi).sin_cos();
-            let bracket = lam_p * r + (g.0 * cs + g.1 * sn) * r * r * 0.5;
+            let bracket = lam_p * r + (g.x * cs + g.y * sn) * r * r * 0.5;
             let wb = w * bracket;
             acc[0] += wb;
             acc[1] += wb * ((1.0 - nu) + nu * cs * cs);
