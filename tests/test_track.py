@@ -195,6 +195,9 @@ def test_bad_positions_and_forces_name_the_field(track: CyclicTrack) -> None:
     with pytest.raises(ConfigError) as exc:
         track.receptance([0.0], [0.0], [0.0])
     assert exc.value.field == "f_Hz"
+    with pytest.raises(ConfigError) as exc:  # a typo must not silently mean "single"
+        track.static_compliance([0.0], load="symetric")  # type: ignore[arg-type]
+    assert exc.value.field == "load"
 
 
 # --------------------------------------------------------------------------------- modes

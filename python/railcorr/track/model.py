@@ -536,6 +536,8 @@ class CyclicTrack:
 
     def static_compliance(self, x_m: ArrayLike, *, load: LoadCase = "symmetric") -> FloatArray:
         """Static deflection of rail 0 per unit force at each x (m/N), from K d = f."""
+        if load not in ("symmetric", "single"):
+            raise ConfigError("load", f"must be 'symmetric' or 'single', got {load!r}")
         x = _as_points("x_m", x_m, self.length_m)
         out = np.empty(x.size)
         for i, xi in enumerate(x):
