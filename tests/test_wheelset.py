@@ -571,6 +571,20 @@ def test_balanced_static_load_and_equilibrium(small_wheelset) -> None:  # type: 
     qd[i] = 1.0
     v = m.contact_velocities(np.zeros(ms.n_modes), qd, 100.0)
     np.testing.assert_allclose(v[:, 0], m.contact_phi[:, 0, i], rtol=1e-12)
+    # A static spin offset leaves the axisymmetric surface in place: the Eulerian gap rate is
+    # zero, while the material velocity at the contact carries the convective Ω Φ_θ q term
+    # (Ω r0/√I_a per unit angle, radial = vertical at the bottom of the wheel).
+    q_spin = np.zeros(ms.n_modes)
+    q_spin[i] = 1e-3
+    still = np.zeros(ms.n_modes)
+    np.testing.assert_array_equal(m.contact_normal_rate(still), np.zeros((2, 3)))
+    v_mat = m.contact_velocities(q_spin, still, 100.0)
+    Ia = fe_mass_properties(ms).inertia_axial
+    np.testing.assert_allclose(
+        np.abs(v_mat[:, 2]), m.omega_rad_s(100.0) * 0.5 / math.sqrt(Ia) * 1e-3, rtol=1e-9
+    )
+    # ... and for a moving wheelset the gap rate is Φ_z q̇ at the fixed point.
+    np.testing.assert_allclose(m.contact_normal_rate(qd)[:, 2], m.contact_phi[:, 2, i])
 
 
 def test_config_file_needs_wheelset_table(tmp_path) -> None:  # type: ignore[no-untyped-def]
