@@ -12,7 +12,7 @@
 //! irregularity (so every step is a new normal and tangential problem), warm-starting the normal
 //! problem from the previous pressure and the tangential one from the previous tractions, after
 //! a steady start. Prints N, contact nodes, iterations and the median step time.
-use railcorr::{solve_normal, solve_steady, solve_transient, Kernel, NormalLoad, Rolling};
+use railcorr::{solve_normal, solve_steady, solve_transient, Kernel, NormalLoad, Rolling, Stepper};
 use std::time::Instant;
 
 fn median(v: &mut [f64]) -> f64 {
@@ -110,5 +110,91 @@ fn main() {
                 steady_s
             );
         }
+        // The active-set stepper (rust/stepper.rs) from rest over the same rail, checked
+        // against the iterative solvers step by step.
+        let m = &k.mesh;
+        let h_at = |shift: f64| -> Vec<f64> {
+            (0..m.n())
+                .map(|q| {
+                    let (x, y) = (m.x[q], m.y[q]);
+                    x * x / (2.0 * rx)
+                        + y * y / (2.0 * ry)
+                        + 10e-6 * (2.0 * std::f64::consts::PI * (x + shift) / 0.04).sin()
+                })
+                .collect()
+        };
+        let warm = (3.0 * 12e-3 / l).ceil() as usize;
+        let mut stp = Stepper::new(&k);
+        let (mut tn, mut ts) = (Vec::new(), Vec::new());
+        let (mut dp, mut dt) = (0.0f64, 0.0f64);
+        let (mut p_ref, mut tx_ref, mut ty_ref): (Option<Vec<f64>>, Vec<f64>, Vec<f64>) =
+            (None, Vec::new(), Vec::new());
+        let mut nc = 0;
+        let (mut sf, mut npass) = (0.0f64, 0.0f64);
+        let s0 = stp.stats;
+        for s in 1..=warm + steps {
+            let h = h_at(s as f64 * l);
+            let a = Instant::now();
+            let (nr, tr) = stp
+                .step(&k, &h, NormalLoad::Force(fnr), &roll, tol, 5000, false)
+                .unwrap();
+            let el = a.elapsed().as_secs_f64() * 1e3;
+            if s == warm {
+                let _ = s0;
+            }
+            // Reference: the iterative solvers, warm-started from their own previous step
+            // (RAILCORR_BENCH_NOREF=1 leaves it out, e.g. for profiling).
+            if std::env::var_os("RAILCORR_BENCH_NOREF").is_some() {
+                if s > warm {
+                    ts.push(el);
+                    tn.push((nr.iterations + tr.iterations) as f64);
+                    nc = nr.contact.iter().filter(|&&c| c).count();
+                    sf += tr.stick_fraction;
+                    npass += nr.iterations as f64;
+                }
+                continue;
+            }
+            let rn =
+                solve_normal(&k, &h, NormalLoad::Force(fnr), p_ref.as_deref(), tol, 5000).unwrap();
+            let prev = (!tx_ref.is_empty()).then_some((&tx_ref[..], &ty_ref[..]));
+            let rt = solve_transient(&k, &rn.pressure, &roll, prev, None, tol, 5000).unwrap();
+            let pm = rn.max_pressure;
+            for q in 0..m.n() {
+                dp = dp.max((nr.pressure[q] - rn.pressure[q]).abs() / pm);
+                dt = dt.max(
+                    (tr.tx[q] - rt.tx[q]).abs().max((tr.ty[q] - rt.ty[q]).abs()) / (0.35 * pm),
+                );
+            }
+            p_ref = Some(rn.pressure);
+            tx_ref = rt.tx;
+            ty_ref = rt.ty;
+            if s > warm {
+                ts.push(el);
+                tn.push((nr.iterations + tr.iterations) as f64);
+                nc = nr.contact.iter().filter(|&&c| c).count();
+            }
+        }
+        let st = stp.stats;
+        if sf > 0.0 {
+            println!(
+                "mean stick fraction {:.3}, normal passes/step {:.2}",
+                sf / steps as f64,
+                npass / steps as f64
+            );
+        }
+        println!(
+            "{:.2} stepper {} {} step_ms {:.4} passes/step {:.2} updates {} refactor {} fallbacks n {} t {} max|dp|/pmax {:.1e} max|dt|/(mu pmax) {:.1e}",
+            l * 1e3,
+            k.mesh.n(),
+            nc,
+            median(&mut ts),
+            tn.iter().sum::<f64>() / tn.len() as f64,
+            st.factor_updates,
+            st.refactorisations,
+            st.normal_fallbacks,
+            st.tangential_fallbacks,
+            dp,
+            dt
+        );
     }
 }

@@ -8,10 +8,12 @@
 //! Units: SI throughout (m, Pa, N). Conventions: see `docs/contact-kernel.md` and
 //! `python/railcorr/_core.pyi`.
 
+pub mod cholesky;
 pub mod error;
 pub mod influence;
 pub mod mesh;
 pub mod normal;
+pub mod stepper;
 pub mod tangential;
 pub mod wear;
 
@@ -23,6 +25,7 @@ mod python;
 
 pub use error::{KernelError, Result};
 pub use normal::{solve_normal, NormalLoad, NormalResult};
+pub use stepper::{StepStats, Stepper};
 pub use tangential::{solve_steady, solve_transient, Rolling, TangentialResult};
 pub use wear::archard_wear;
 

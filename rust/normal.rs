@@ -46,7 +46,7 @@ fn displacement(k: &Kernel, segs: &Segments, p: &[f64], u: &mut [f64]) {
     }
 }
 
-fn finish(
+pub(crate) fn finish(
     k: &Kernel,
     p: Vec<f64>,
     gap: Vec<f64>,

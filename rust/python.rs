@@ -9,7 +9,9 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use crate::error::KernelError;
-use crate::{normal, tangential, Kernel, NormalLoad, Rolling};
+use crate::{
+    normal, tangential, Kernel, NormalLoad, NormalResult, Rolling, Stepper, TangentialResult,
+};
 
 fn to_pyerr(py: Python<'_>, e: KernelError) -> PyErr {
     let module = match py.import("railcorr.errors") {
@@ -304,28 +306,7 @@ impl ContactKernel {
         tol: f64,
         max_iter: i64,
     ) -> PyResult<NormalSolution> {
-        let load = match (approach_m, normal_force_N) {
-            (Some(d), None) => NormalLoad::Approach(d),
-            (None, Some(f)) => NormalLoad::Force(f),
-            (Some(_), Some(_)) => {
-                return Err(to_pyerr(
-                    py,
-                    KernelError::config(
-                        "normal_force_N",
-                        "give exactly one of approach_m and normal_force_N, got both",
-                    ),
-                ))
-            }
-            (None, None) => {
-                return Err(to_pyerr(
-                    py,
-                    KernelError::config(
-                        "normal_force_N",
-                        "give exactly one of approach_m and normal_force_N, got neither",
-                    ),
-                ))
-            }
-        };
+        let load = normal_load(py, approach_m, normal_force_N)?;
         let max_iter = count(py, max_iter)?;
         let hs = slice(py, "h", &h)?;
         let p0 = match initial_pressure.as_ref() {
@@ -336,18 +317,7 @@ impl ContactKernel {
         let r = py
             .detach(|| normal::solve_normal(k, hs, load, p0, tol, max_iter))
             .map_err(|e| to_pyerr(py, e))?;
-        Ok(NormalSolution {
-            pressure: r.pressure.into_pyarray(py).unbind(),
-            contact: r.contact.into_pyarray(py).unbind(),
-            gap: r.gap.into_pyarray(py).unbind(),
-            approach_m: r.approach,
-            normal_force_N: r.normal_force,
-            contact_area_m2: r.contact_area,
-            max_pressure_Pa: r.max_pressure,
-            iterations: r.iterations,
-            residual: r.residual,
-            touches_boundary: r.touches_boundary,
-        })
+        Ok(normal_solution(py, r))
     }
 
     #[pyo3(signature = (pressure, *, creepage_x, creepage_y, spin_per_m, friction,
@@ -413,19 +383,7 @@ impl ContactKernel {
                 }
             })
             .map_err(|e| to_pyerr(py, e))?;
-        Ok(TangentialSolution {
-            traction_x: r.tx.into_pyarray(py).unbind(),
-            traction_y: r.ty.into_pyarray(py).unbind(),
-            slip_x: r.sx.into_pyarray(py).unbind(),
-            slip_y: r.sy.into_pyarray(py).unbind(),
-            stick: r.stick.into_pyarray(py).unbind(),
-            force_x_N: r.force_x,
-            force_y_N: r.force_y,
-            spin_moment_Nm: r.spin_moment,
-            stick_fraction: r.stick_fraction,
-            iterations: r.iterations,
-            residual: r.residual,
-        })
+        Ok(tangential_solution(py, r))
     }
 
     fn __repr__(&self) -> String {
@@ -436,6 +394,137 @@ impl ContactKernel {
             self.kernel.mesh.half_width,
             self.kernel.mesh.n()
         )
+    }
+}
+
+/// The prescribed normal load: exactly one of approach and force.
+fn normal_load(
+    py: Python<'_>,
+    approach_m: Option<f64>,
+    normal_force_N: Option<f64>,
+) -> PyResult<NormalLoad> {
+    match (approach_m, normal_force_N) {
+        (Some(d), None) => Ok(NormalLoad::Approach(d)),
+        (None, Some(f)) => Ok(NormalLoad::Force(f)),
+        (Some(_), Some(_)) => Err(to_pyerr(
+            py,
+            KernelError::config(
+                "normal_force_N",
+                "give exactly one of approach_m and normal_force_N, got both",
+            ),
+        )),
+        (None, None) => Err(to_pyerr(
+            py,
+            KernelError::config(
+                "normal_force_N",
+                "give exactly one of approach_m and normal_force_N, got neither",
+            ),
+        )),
+    }
+}
+
+fn normal_solution(py: Python<'_>, r: NormalResult) -> NormalSolution {
+    NormalSolution {
+        pressure: r.pressure.into_pyarray(py).unbind(),
+        contact: r.contact.into_pyarray(py).unbind(),
+        gap: r.gap.into_pyarray(py).unbind(),
+        approach_m: r.approach,
+        normal_force_N: r.normal_force,
+        contact_area_m2: r.contact_area,
+        max_pressure_Pa: r.max_pressure,
+        iterations: r.iterations,
+        residual: r.residual,
+        touches_boundary: r.touches_boundary,
+    }
+}
+
+fn tangential_solution(py: Python<'_>, r: TangentialResult) -> TangentialSolution {
+    TangentialSolution {
+        traction_x: r.tx.into_pyarray(py).unbind(),
+        traction_y: r.ty.into_pyarray(py).unbind(),
+        slip_x: r.sx.into_pyarray(py).unbind(),
+        slip_y: r.sy.into_pyarray(py).unbind(),
+        stick: r.stick.into_pyarray(py).unbind(),
+        force_x_N: r.force_x,
+        force_y_N: r.force_y,
+        spin_moment_Nm: r.spin_moment,
+        stick_fraction: r.stick_fraction,
+        iterations: r.iterations,
+        residual: r.residual,
+    }
+}
+
+/// Transient rolling step after step with the state kept in Rust (rust/stepper.rs): active
+/// contact and stick sets with updated Cholesky factors, u′ carried from the last step.
+#[pyclass(module = "railcorr._core")]
+pub struct TransientStepper {
+    kernel: Kernel,
+    stepper: Stepper,
+}
+
+#[pymethods]
+impl TransientStepper {
+    #[new]
+    fn new(kernel: PyRef<'_, ContactKernel>) -> Self {
+        let k = kernel.kernel.clone();
+        let stepper = Stepper::new(&k);
+        TransientStepper { kernel: k, stepper }
+    }
+
+    /// One step: normal problem for `h` and the load, then the transient tangential problem.
+    #[pyo3(signature = (h, *, creepage_x, creepage_y, spin_per_m, friction, approach_m=None,
+                        normal_force_N=None, tol=1e-10, max_iter=1000, want_gap=true))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        h: PyReadonlyArray1<'_, f64>,
+        creepage_x: f64,
+        creepage_y: f64,
+        spin_per_m: f64,
+        friction: f64,
+        approach_m: Option<f64>,
+        normal_force_N: Option<f64>,
+        tol: f64,
+        max_iter: i64,
+        want_gap: bool,
+    ) -> PyResult<(NormalSolution, TangentialSolution)> {
+        let load = normal_load(py, approach_m, normal_force_N)?;
+        let max_iter = count(py, max_iter)?;
+        let hs = slice(py, "h", &h)?;
+        let roll = Rolling {
+            creep_x: creepage_x,
+            creep_y: creepage_y,
+            spin: spin_per_m,
+            friction,
+        };
+        let (k, st) = (&self.kernel, &mut self.stepper);
+        let (nr, tr) = py
+            .detach(|| st.step(k, hs, load, &roll, tol, max_iter, want_gap))
+            .map_err(|e| to_pyerr(py, e))?;
+        Ok((normal_solution(py, nr), tangential_solution(py, tr)))
+    }
+
+    /// Back to rest (zero tractions, no warm start).
+    fn reset(&mut self) {
+        self.stepper.reset();
+    }
+
+    /// Counters: steps, active-set passes, factor updates, refactorisations, fallbacks.
+    #[getter]
+    fn stats(&self) -> std::collections::HashMap<&'static str, usize> {
+        let s = self.stepper.stats;
+        [
+            ("steps", s.steps),
+            ("normal_passes", s.normal_passes),
+            ("tangential_passes", s.tangential_passes),
+            ("factor_updates", s.factor_updates),
+            ("refactorisations", s.refactorisations),
+            ("normal_fallbacks", s.normal_fallbacks),
+            ("tangential_fallbacks", s.tangential_fallbacks),
+        ]
+        .into_iter()
+        .collect()
     }
 }
 
@@ -488,6 +577,7 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<ContactKernel>()?;
     m.add_class::<NormalSolution>()?;
     m.add_class::<TangentialSolution>()?;
+    m.add_class::<TransientStepper>()?;
     m.add_function(wrap_pyfunction!(archard_wear, m)?)?;
     Ok(())
 }

@@ -52,7 +52,7 @@ pub struct TangentialResult {
     pub residual: f64,
 }
 
-fn project(px: f64, py: f64, g: f64) -> (f64, f64) {
+pub(crate) fn project(px: f64, py: f64, g: f64) -> (f64, f64) {
     // hypot: no overflow for huge tractions (a silent inf would pass the convergence test).
     let m = px.hypot(py);
     if m <= g {
@@ -64,7 +64,13 @@ fn project(px: f64, py: f64, g: f64) -> (f64, f64) {
     }
 }
 
-fn validate(k: &Kernel, pz: &[f64], roll: &Rolling, tol: f64, max_iter: usize) -> Result<()> {
+pub(crate) fn validate(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    tol: f64,
+    max_iter: usize,
+) -> Result<()> {
     let n = k.mesh.n();
     check_array("pressure", pz, n)?;
     if let Some(q) = pz.iter().position(|&v| v < 0.0) {
@@ -114,7 +120,7 @@ pub fn solve_transient(
     transient_core(k, pz, roll, prev, init, tol, max_iter)
 }
 
-fn transient_core(
+pub(crate) fn transient_core(
     k: &Kernel,
     pz: &[f64],
     roll: &Rolling,
@@ -366,7 +372,7 @@ fn natural_residual(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn assemble(
+pub(crate) fn assemble(
     k: &Kernel,
     tx: Vec<f64>,
     ty: Vec<f64>,
@@ -508,7 +514,7 @@ const ANDERSON_DEPTH: usize = 6;
 /// Anderson acceleration (type II, Walker & Ni 2011) of a fixed-point map x -> G(x):
 /// x_{k+1} = G(x_k) − ΔG γ with γ = argmin |f_k − ΔF γ|, f = G(x) − x, over the last `depth`
 /// differences (least squares by the normal equations, Tikhonov-regularised).
-struct Anderson {
+pub(crate) struct Anderson {
     depth: usize,
     prev_x: Option<Vec<f64>>,
     prev_f: Vec<f64>,
@@ -518,7 +524,7 @@ struct Anderson {
 }
 
 impl Anderson {
-    fn new(n: usize, depth: usize) -> Self {
+    pub(crate) fn new(n: usize, depth: usize) -> Self {
         Anderson {
             depth,
             prev_x: None,
@@ -529,7 +535,7 @@ impl Anderson {
         }
     }
 
-    fn step(&mut self, x: &[f64], gx: &[f64]) -> Vec<f64> {
+    pub(crate) fn step(&mut self, x: &[f64], gx: &[f64]) -> Vec<f64> {
         let f: Vec<f64> = gx.iter().zip(x).map(|(g, x)| g - x).collect();
         if self.prev_x.is_some() {
             self.df

@@ -341,3 +341,39 @@ def test_loose_tolerance_steady_solve_does_not_panic() -> None:
     normal = rc.solve_normal(mesh, mesh.undeformed_distance(geo), normal_force_N=100e3)
     tang = rc.solve_tangential(mesh, normal, friction=0.35, creepage_x=0.05, steady=True, tol=0.5)
     assert np.isfinite(tang.force_x_N) and tang.force_x_N < 0.0
+
+
+def test_transient_stepper_equals_the_iterative_solvers() -> None:
+    """TransientRolling runs the compiled active-set stepper (direct solves on updated Cholesky
+    factors); each step must equal the iterative path (solve_normal warm-started +
+    solve_tangential with the previous tractions) to the tolerance: a moving patch over a
+    10 µm / 40 mm sinusoid, with ξ, η and spin so that the slip directions vary."""
+    _, mesh, _ = solved(PAPER, 100e3, 5.0)
+    base = mesh.undeformed_distance(PAPER)
+    x = mesh.x
+    roll = rc.TransientRolling(mesh, friction=0.3, tol=1e-9)
+    prev_n: rc.NormalResult | None = None
+    prev_t: rc.TangentialResult | None = None
+    kw = {"creepage_x": 0.0015, "creepage_y": 0.0005, "spin_per_m": 0.3}
+    for s in range(1, 25):
+        h = base + 10e-6 * np.sin(2 * np.pi * (x + s * mesh.element_size_m) / 0.04)
+        st = roll.step(h, normal_force_N=100e3, **kw)
+        n = rc.solve_normal(mesh, h, normal_force_N=100e3, initial=prev_n, tol=1e-9)
+        t = rc.solve_tangential(mesh, n, friction=0.3, previous=prev_t, tol=1e-9, **kw)
+        pm = n.max_pressure_Pa
+        assert np.abs(st.normal.pressure_Pa - n.pressure_Pa).max() < 2e-8 * pm
+        assert st.normal.gap_m is not None
+        assert np.abs(st.normal.gap_m - n.gap_m).max() < 1e-6 * n.approach_m
+        dt = np.hypot(
+            st.tangential.traction_x_Pa - t.traction_x_Pa,
+            st.tangential.traction_y_Pa - t.traction_y_Pa,
+        ).max()
+        assert dt < 2e-8 * 0.3 * pm
+        assert st.tangential.spin_moment_Nm == pytest.approx(t.spin_moment_Nm, rel=1e-6, abs=1e-9)
+        prev_n, prev_t = n, t
+    stats = roll.solver_stats
+    assert stats["steps"] == 24
+    assert stats["normal_fallbacks"] == 0 and stats["tangential_fallbacks"] == 0
+    # without the gap (the simulation's hot path) the result says so instead of a number
+    fast = rc.TransientRolling(mesh, friction=0.3, compute_gap=False)
+    assert fast.step(base, normal_force_N=100e3, **kw).normal.gap_m is None

@@ -184,6 +184,44 @@ class ContactKernel:
         (default: previous_t*, or zero).
         """
 
+class TransientStepper:
+    """Transient rolling step after step with the state kept in the kernel (rust/stepper.rs).
+
+    Keeps the contact set and the stick set with Cholesky factors of the influence matrices
+    restricted to them (updated by O(n²) appends/removals as the sets change at the edges of the
+    patch), the slip directions, and the tangential displacement of the last step, from which
+    u′ (eq 8) of the next step is read one node ahead. Results equal those of
+    ``solve_normal`` + ``solve_tangential(previous_tx=…)`` to the tolerance (same natural
+    residuals); a step whose active-set loop does not settle in 40 passes falls back to those
+    iterative solvers (counted in ``stats``).
+    """
+
+    def __init__(self, kernel: ContactKernel) -> None: ...
+    def step(
+        self,
+        h: npt.NDArray[np.float64],
+        *,
+        creepage_x: float,
+        creepage_y: float,
+        spin_per_m: float,
+        friction: float,
+        approach_m: float | None = None,
+        normal_force_N: float | None = None,
+        tol: float = 1e-10,
+        max_iter: int = 1000,
+        want_gap: bool = True,
+    ) -> tuple[NormalSolution, TangentialSolution]:
+        """Normal problem for h (m) and exactly one of approach_m / normal_force_N, then one
+        transient tangential step (from rest on the first step). ``want_gap=False``: the gap is
+        not computed (``NormalSolution.gap`` is then empty). Raises ConfigError naming a bad
+        field, ConvergenceError (iterations, residual) if even the fallback fails."""
+    def reset(self) -> None:
+        """Back to rest: zero tractions, factors dropped."""
+    @property
+    def stats(self) -> dict[str, int]:
+        """steps, normal_passes, tangential_passes, factor_updates, refactorisations,
+        normal_fallbacks, tangential_fallbacks."""
+
 def archard_wear(
     pressure: npt.NDArray[np.float64],
     slip_x: npt.NDArray[np.float64],

@@ -438,15 +438,16 @@ class NormalResult:
     """Solution of the normal problem (paper eqs 5–7, 12) at the inner nodes of ``mesh``.
 
     pressure_Pa (N,) ≥ 0; contact (N,) bool; gap_m (N,) deformed distance e (≥ 0 outside, ~0 in
-    contact); approach_m; normal_force_N (eq 12); max_pressure_Pa; node_contact_area_m2 (node
-    count × √3/2 l²); iterations; residual (the kernel's dimensionless complementarity residual,
+    contact), or None where a transient step was asked not to compute it; approach_m;
+    normal_force_N (eq 12); max_pressure_Pa; node_contact_area_m2 (node count × √3/2 l²);
+    iterations; residual (the kernel's dimensionless complementarity residual,
     max |min(p, e/D_self)|/max p); solve_time_s (wall time of the kernel call, s).
     """
 
     mesh: ContactMesh = field(repr=False)
     pressure_Pa: FloatArray
     contact: BoolArray
-    gap_m: FloatArray
+    gap_m: FloatArray | None
     approach_m: float
     normal_force_N: float
     max_pressure_Pa: float
@@ -518,7 +519,7 @@ def _normal_from_core(mesh: ContactMesh, sol: Any, elapsed: float) -> NormalResu
         mesh=mesh,
         pressure_Pa=sol.pressure,
         contact=sol.contact,
-        gap_m=sol.gap,
+        gap_m=sol.gap if sol.gap.size == sol.pressure.size else None,
         approach_m=float(sol.approach_m),
         normal_force_N=float(sol.normal_force_N),
         max_pressure_Pa=float(sol.max_pressure_Pa),
@@ -691,10 +692,13 @@ class RollingStep:
 class TransientRolling:
     """Non-steady rolling, one element side l per step (Δx = l, Δt = l/V; paper eqs 8–11).
 
-    Carries the state from one step to the next: the tractions of the previous step (u′ of eq 8,
-    moved with the material by the kernel) and the previous pressure as the warm start of the
-    normal problem. The first step starts from rest (zero tractions). Each step solves the normal
-    problem for the given h and load, then the tangential one.
+    Carries the state from one step to the next in the compiled stepper
+    (``_core.TransientStepper``, docs/contact-kernel.md): the tractions of the previous step
+    (u′ of eq 8, moved with the material), and the contact and stick sets with their Cholesky
+    factors, which make each step a few direct solves. The first step starts from rest (zero
+    tractions). Each step solves the normal problem for the given h and load, then the
+    tangential one. ``compute_gap=False`` skips the gap at every node (one product per step; the
+    results' ``gap_m`` is then None).
     """
 
     def __init__(
@@ -704,11 +708,16 @@ class TransientRolling:
         friction: float,
         tol: float = 1e-10,
         max_iter: int = 1000,
+        compute_gap: bool = True,
     ) -> None:
         self.mesh = mesh
         self.friction = v.positive("friction", friction)
         self.tol = v.positive("tol", tol)
+        if self.tol >= 1.0:
+            raise ConfigError("tol", f"must be < 1 (a relative residual), got {tol!r}")
         self.max_iter = v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS)
+        self.compute_gap = bool(compute_gap)
+        self._stepper = _core.TransientStepper(mesh.kernel)
         self._normal: NormalResult | None = None
         self._tangential: TangentialResult | None = None
         self._step = 0
@@ -730,8 +739,14 @@ class TransientRolling:
             return None
         return RollingStep(self._step, self.distance_m, self._normal, self._tangential)
 
+    @property
+    def solver_stats(self) -> dict[str, int]:
+        """The stepper's counters: steps, active-set passes, factor updates, fallbacks."""
+        return dict(self._stepper.stats)
+
     def reset(self) -> None:
         """Back to rest: zero tractions, no warm start."""
+        self._stepper.reset()
         self._normal = None
         self._tangential = None
         self._step = 0
@@ -754,33 +769,24 @@ class TransientRolling:
         of force and approach — raising ConfigError naming them); the parameters fixed for the
         run (μ, tol, max_iter) were validated once in the constructor.
         """
-        kern = self.mesh.kernel
-        prev_n, prev_t = self._normal, self._tangential
         t0 = time.perf_counter()
-        ns = kern.solve_normal(
+        ns, ts = self._stepper.step(
             np.ascontiguousarray(h, dtype=float),
             approach_m=approach_m,
             normal_force_N=normal_force_N,
-            initial_pressure=None if prev_n is None else prev_n.pressure_Pa,
-            tol=self.tol,
-            max_iter=self.max_iter,
-        )
-        t1 = time.perf_counter()
-        normal = _normal_from_core(self.mesh, ns, t1 - t0)
-        if normal.touches_boundary:
-            raise PotentialAreaError(self.mesh.area)
-        ts = kern.solve_tangential(
-            normal.pressure_Pa,
             creepage_x=creepage_x,
             creepage_y=creepage_y,
             spin_per_m=spin_per_m,
             friction=self.friction,
-            previous_tx=None if prev_t is None else prev_t.traction_x_Pa,
-            previous_ty=None if prev_t is None else prev_t.traction_y_Pa,
             tol=self.tol,
             max_iter=self.max_iter,
+            want_gap=self.compute_gap,
         )
-        tang = _tangential_from_core(ts, time.perf_counter() - t1)
+        elapsed = time.perf_counter() - t0
+        normal = _normal_from_core(self.mesh, ns, elapsed)
+        if normal.touches_boundary:
+            raise PotentialAreaError(self.mesh.area)
+        tang = _tangential_from_core(ts, elapsed)
         self._normal, self._tangential = normal, tang
         self._step += 1
         return RollingStep(self._step, self.distance_m, normal, tang)

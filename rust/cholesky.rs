@@ -1,0 +1,277 @@
+//! A dense Cholesky factor A = L Lᵀ that follows an active set: rows/columns are appended or
+//! removed one at a time in O(n²) instead of refactoring in O(n³).
+//!
+//! The transient contact steps change their contact and stick sets by a few nodes at the edges
+//! of the patch per step, so the factor of the previous step, updated, solves the next one
+//! directly. Append: the new row is the forward substitution l = L⁻¹a, λ = √(α − lᵀl).
+//! Remove row k: the trailing block takes the rank-one update L₃₃L₃₃ᵀ + l₃₂l₃₂ᵀ (Givens-type
+//! update, Golub & Van Loan §6.5.4), then row and column k are dropped.
+//! Bulk factorisation (first step) is faer's blocked LLᵀ.
+//!
+//! Storage: row-major lower triangle in a square buffer of side `cap` (rows contiguous, so the
+//! forward substitution and the row form of the back substitution are contiguous dot/axpy).
+use crate::influence::dot;
+
+#[derive(Debug, Clone, Default)]
+pub struct Cholesky {
+    n: usize,
+    cap: usize,
+    l: Vec<f64>,
+}
+
+/// Pivot below this fraction of the diagonal entry: the matrix is (numerically) not positive
+/// definite and the append is refused.
+const PIVOT_FLOOR: f64 = 1e-12;
+
+impl Cholesky {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Order n of the factor.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    pub fn clear(&mut self) {
+        self.n = 0;
+    }
+
+    fn reserve(&mut self, n: usize) {
+        if n <= self.cap {
+            return;
+        }
+        let cap = n.max(2 * self.cap).max(16);
+        let mut l = vec![0.0; cap * cap];
+        for i in 0..self.n {
+            l[i * cap..i * cap + i + 1]
+                .copy_from_slice(&self.l[i * self.cap..i * self.cap + i + 1]);
+        }
+        self.l = l;
+        self.cap = cap;
+    }
+
+    #[inline]
+    fn row(&self, i: usize) -> &[f64] {
+        &self.l[i * self.cap..i * self.cap + i + 1]
+    }
+
+    /// Factor the dense symmetric matrix `a` (row-major n × n) from scratch. False if it is not
+    /// positive definite (the factor is then empty).
+    pub fn factor(&mut self, a: &[f64], n: usize) -> bool {
+        self.n = 0;
+        if n == 0 {
+            return true;
+        }
+        let m = faer::Mat::<f64>::from_fn(n, n, |i, j| a[i * n + j]);
+        let Ok(llt) = m.llt(faer::Side::Lower) else {
+            return false;
+        };
+        let lf = llt.L();
+        self.reserve(n);
+        for i in 0..n {
+            for j in 0..=i {
+                self.l[i * self.cap + j] = lf[(i, j)];
+            }
+        }
+        self.n = n;
+        true
+    }
+
+    /// Append a row/column: `col` = A[new, 0..n], `diag` = A[new, new]. False (factor unchanged)
+    /// if the extended matrix is not numerically positive definite.
+    pub fn push(&mut self, col: &[f64], diag: f64) -> bool {
+        debug_assert_eq!(col.len(), self.n);
+        self.reserve(self.n + 1);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: both features were detected at run time just above.
+                return unsafe { self.push_avx2(col, diag) };
+            }
+        }
+        self.push_generic(col, diag)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn push_avx2(&mut self, col: &[f64], diag: f64) -> bool {
+        self.push_generic(col, diag)
+    }
+
+    #[inline(always)]
+    fn push_generic(&mut self, col: &[f64], diag: f64) -> bool {
+        let n = self.n;
+        let cap = self.cap;
+        let (head, tail) = self.l.split_at_mut(n * cap);
+        let new = &mut tail[..n + 1];
+        let mut s = 0.0;
+        for j in 0..n {
+            let v = (col[j] - dot(&head[j * cap..j * cap + j], &new[..j])) / head[j * cap + j];
+            new[j] = v;
+            s += v * v;
+        }
+        let piv = diag - s;
+        // (a NaN pivot is refused too)
+        if !piv.is_finite() || piv <= PIVOT_FLOOR * diag.abs() {
+            return false;
+        }
+        new[n] = piv.sqrt();
+        self.n = n + 1;
+        true
+    }
+
+    /// Remove row/column `k` (0-based); the remaining order is kept.
+    pub fn remove(&mut self, k: usize) {
+        let n = self.n;
+        assert!(k < n, "Cholesky::remove: index {k} out of range {n}");
+        let cap = self.cap;
+        // x = L[k+1.., k]; rank-one update of the trailing block L[k+1.., k+1..].
+        let mut x: Vec<f64> = (k + 1..n).map(|i| self.l[i * cap + k]).collect();
+        let m = x.len();
+        for a in 0..m {
+            let ia = k + 1 + a;
+            let d = self.l[ia * cap + ia];
+            let r = d.hypot(x[a]);
+            let (c, s) = (r / d, x[a] / d);
+            self.l[ia * cap + ia] = r;
+            for (b, xb) in x.iter_mut().enumerate().skip(a + 1) {
+                let ib = k + 1 + b;
+                let v = (self.l[ib * cap + ia] + s * *xb) / c;
+                self.l[ib * cap + ia] = v;
+                *xb = c * *xb - s * v;
+            }
+        }
+        // Drop row k and column k (rows move up, their tails left), in increasing order.
+        for i in k + 1..n {
+            let src = i * cap;
+            let dst = (i - 1) * cap;
+            self.l.copy_within(src..src + k, dst);
+            self.l.copy_within(src + k + 1..src + i + 1, dst + k);
+        }
+        self.n = n - 1;
+    }
+
+    /// Solve A x = b in place (b: n values). Uses an AVX2+FMA build of the same loops where
+    /// the CPU has them (detected at run time).
+    pub fn solve(&self, b: &mut [f64]) {
+        debug_assert_eq!(b.len(), self.n);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: both features were detected at run time just above.
+                return unsafe { self.solve_avx2(b) };
+            }
+        }
+        self.solve_generic(b);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn solve_avx2(&self, b: &mut [f64]) {
+        self.solve_generic(b);
+    }
+
+    #[inline(always)]
+    fn solve_generic(&self, b: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let r = self.row(i);
+            b[i] = (b[i] - dot(&r[..i], &b[..i])) / r[i];
+        }
+        for i in (0..n).rev() {
+            let r = self.row(i);
+            let xi = b[i] / r[i];
+            b[i] = xi;
+            for (bm, lm) in b[..i].iter_mut().zip(&r[..i]) {
+                *bm -= lm * xi;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Deterministic SPD test matrix: a smooth positive kernel plus a diagonal.
+    fn spd(n: usize) -> Vec<f64> {
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let d = (i as f64 - j as f64).abs();
+                a[i * n + j] = 1.0 / (1.0 + d) + if i == j { 0.5 } else { 0.0 };
+            }
+        }
+        a
+    }
+
+    fn sub(a: &[f64], n: usize, idx: &[usize]) -> Vec<f64> {
+        let m = idx.len();
+        let mut s = vec![0.0; m * m];
+        for (p, &i) in idx.iter().enumerate() {
+            for (q, &j) in idx.iter().enumerate() {
+                s[p * m + q] = a[i * n + j];
+            }
+        }
+        s
+    }
+
+    fn check_solves(f: &Cholesky, a: &[f64], m: usize) {
+        let b: Vec<f64> = (0..m).map(|i| (i as f64 * 0.7).sin() + 1.0).collect();
+        let mut x = b.clone();
+        f.solve(&mut x);
+        for i in 0..m {
+            let r: f64 = (0..m).map(|j| a[i * m + j] * x[j]).sum();
+            assert!((r - b[i]).abs() < 1e-11, "row {i}: {r} vs {}", b[i]);
+        }
+    }
+
+    #[test]
+    fn push_remove_sequence_matches_direct_factor() {
+        let n = 40;
+        let a = spd(n);
+        let mut f = Cholesky::new();
+        let mut set: Vec<usize> = Vec::new();
+        // Grow to 30 by appends (crossing the initial capacity), then mix removals and appends.
+        for q in 0..30 {
+            let col: Vec<f64> = set.iter().map(|&j| a[q * n + j]).collect();
+            assert!(f.push(&col, a[q * n + q]));
+            set.push(q);
+        }
+        check_solves(&f, &sub(&a, n, &set), set.len());
+        for (rem, add) in [(0usize, 30usize), (12, 31), (27, 32), (5, 33), (29, 34)] {
+            let k = set.len() - 1 - rem.min(set.len() - 1);
+            f.remove(k);
+            set.remove(k);
+            check_solves(&f, &sub(&a, n, &set), set.len());
+            let col: Vec<f64> = set.iter().map(|&j| a[add * n + j]).collect();
+            assert!(f.push(&col, a[add * n + add]));
+            set.push(add);
+            check_solves(&f, &sub(&a, n, &set), set.len());
+        }
+        // The bulk factor of the same set solves the same systems.
+        let s = sub(&a, n, &set);
+        let mut g = Cholesky::new();
+        assert!(g.factor(&s, set.len()));
+        check_solves(&g, &s, set.len());
+    }
+
+    #[test]
+    fn rejects_a_singular_extension() {
+        let mut f = Cholesky::new();
+        assert!(f.push(&[], 2.0));
+        // [[2, 2], [2, 2]] is singular: refused, factor unchanged.
+        assert!(!f.push(&[2.0], 2.0));
+        assert_eq!(f.len(), 1);
+        assert!(!f.factor(&[1.0, 2.0, 2.0, 1.0], 2));
+    }
+}

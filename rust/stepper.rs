@@ -1,0 +1,1033 @@
+//! Transient rolling, step after step, by active sets on updated Cholesky factors.
+//!
+//! One step of non-steady rolling (paper eqs 5–11) differs from the previous one only by a
+//! small change of h and of the creepages, so the contact set and the stick set change by a few
+//! nodes at the edges of the patch. [`Stepper`] keeps, from one step to the next:
+//!
+//! * the contact set C with the Cholesky factor of D33 restricted to it; the pressure on C is
+//!   then a direct solve, D_CC p = δ − h_C (δ from the prescribed force: p = δ z₁ − z₂ with
+//!   z₁ = D_CC⁻¹ 1, z₂ = D_CC⁻¹ h_C). A primal–dual active-set loop drops nodes with p < 0 and
+//!   admits nodes with a negative gap (only nodes with h − δ < 0 can penetrate, the
+//!   displacements being positive), each change an O(n²) update of the factor;
+//! * the stick set with the factor of the tangential 2×2-block matrix restricted to it. With the
+//!   slip tractions p_I = g_I e_I (g = μ p_z, e_I the slip direction), the stick tractions solve
+//!   D_St,St p_St = −b_St − D_St,Sl p_Sl (S = 0 in stick, b = W − u′ of eqs 8–9); the slip
+//!   shifts S_Sl then give the new directions e = −S/|S|, and nodes move between the sets when
+//!   their natural residual exceeds the tolerance (a stick traction outside its disc; a slip
+//!   node whose shift turned along its traction);
+//! * the tangential displacement D p at the contact nodes: u′ of the next step at node I is the
+//!   displacement of the node one element ahead, (D p_prev)(x_I + l), read from it (computed
+//!   directly only where that node was outside the contact set).
+//!
+//! Convergence is the natural residual of the kernel's other solvers, so the results are
+//! interchangeable with [`crate::solve_normal`] / [`crate::solve_transient`] to the tolerance.
+//! If an active-set loop has not settled after [`MAX_OUTER`] passes (cycling), the step falls
+//! back to those iterative solvers, warm-started, and the factors are rebuilt from their result.
+use crate::cholesky::Cholesky;
+use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
+use crate::influence::{apply_at, apply_tangential_at, dot, Block, Segments};
+use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
+use crate::tangential::{
+    assemble, project, transient_core, validate, Anderson, Rolling, TangentialResult,
+};
+use crate::Kernel;
+
+/// Passes of an active-set loop before the step falls back to the iterative solver.
+pub const MAX_OUTER: usize = 40;
+
+/// History depth of the Anderson acceleration of the slip-direction sweeps.
+const ANDERSON_DEPTH: usize = 4;
+
+const NONE: usize = usize::MAX;
+
+/// Counters over the stepper's life (diagnostics and benchmarks).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StepStats {
+    pub steps: usize,
+    pub normal_passes: usize,
+    pub tangential_passes: usize,
+    pub factor_updates: usize,
+    pub refactorisations: usize,
+    pub normal_fallbacks: usize,
+    pub tangential_fallbacks: usize,
+}
+
+/// The state carried from one transient step to the next.
+#[derive(Debug, Clone)]
+pub struct Stepper {
+    n: usize,
+    // Normal problem: contact set (factor order), node -> position, factor, z1 = D_CC⁻¹ 1.
+    cset: Vec<usize>,
+    cpos: Vec<usize>,
+    nf: Cholesky,
+    z1: Vec<f64>,
+    z1_ok: bool,
+    pressure: Vec<f64>,
+    // Tangential problem: stick set (factor order, 2 rows per node: x then y), slip directions.
+    sset: Vec<usize>,
+    spos: Vec<usize>,
+    tf: Cholesky,
+    dir_x: Vec<f64>,
+    dir_y: Vec<f64>,
+    tx: Vec<f64>,
+    ty: Vec<f64>,
+    /// D p of the last step at its contact nodes (valid where `prev_contact`).
+    ux: Vec<f64>,
+    uy: Vec<f64>,
+    prev_contact: Vec<bool>,
+    has_prev: bool,
+    pub stats: StepStats,
+}
+
+impl Stepper {
+    /// A stepper at rest for the kernel `k` (its node count fixes the state size).
+    pub fn new(k: &Kernel) -> Self {
+        Self::new_sized(k.mesh.n())
+    }
+
+    /// Back to rest: zero tractions, no warm start (the factors are dropped; counters kept).
+    pub fn reset(&mut self) {
+        let stats = self.stats;
+        *self = Self::new_sized(self.n);
+        self.stats = stats;
+    }
+
+    fn new_sized(n: usize) -> Self {
+        Stepper {
+            n,
+            cset: Vec::new(),
+            cpos: vec![NONE; n],
+            nf: Cholesky::new(),
+            z1: Vec::new(),
+            z1_ok: false,
+            pressure: vec![0.0; n],
+            sset: Vec::new(),
+            spos: vec![NONE; n],
+            tf: Cholesky::new(),
+            dir_x: vec![0.0; n],
+            dir_y: vec![0.0; n],
+            tx: vec![0.0; n],
+            ty: vec![0.0; n],
+            ux: vec![0.0; n],
+            uy: vec![0.0; n],
+            prev_contact: vec![false; n],
+            has_prev: false,
+            stats: StepStats::default(),
+        }
+    }
+
+    /// Tractions of the last step (zero at rest).
+    pub fn tractions(&self) -> (&[f64], &[f64]) {
+        (&self.tx, &self.ty)
+    }
+
+    /// One step: the normal problem for `h` (m, without the approach) and `load`, then the
+    /// transient tangential problem for `roll` with the tractions of the previous step carried
+    /// by one element (from rest on the first step). `want_gap`: also compute the gap at every
+    /// node (one more product over the contact set); otherwise `gap` is empty.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step(
+        &mut self,
+        k: &Kernel,
+        h: &[f64],
+        load: NormalLoad,
+        roll: &Rolling,
+        tol: f64,
+        max_iter: usize,
+        want_gap: bool,
+    ) -> Result<(NormalResult, TangentialResult)> {
+        if k.mesh.n() != self.n {
+            return Err(KernelError::config(
+                "kernel",
+                format!(
+                    "the stepper was made for {} nodes, this kernel has {}",
+                    self.n,
+                    k.mesh.n()
+                ),
+            ));
+        }
+        let nr = self.normal(k, h, load, tol, max_iter, want_gap)?;
+        let tr = self.tangential(k, &nr.pressure, roll, tol, max_iter)?;
+        self.stats.steps += 1;
+        Ok((nr, tr))
+    }
+
+    // ---------------------------------------------------------------- normal problem
+
+    fn rebuild_normal(&mut self, k: &Kernel, contact: &[bool]) {
+        self.cset.clear();
+        self.cpos.iter_mut().for_each(|v| *v = NONE);
+        for (q, &c) in contact.iter().enumerate() {
+            if c {
+                self.cpos[q] = self.cset.len();
+                self.cset.push(q);
+            }
+        }
+        let m = self.cset.len();
+        let mut a = vec![0.0; m * m];
+        for (r, &qa) in self.cset.iter().enumerate() {
+            let (ia, ja) = k.mesh.index[qa];
+            for (c, &qb) in self.cset.iter().enumerate() {
+                let (ib, jb) = k.mesh.index[qb];
+                a[r * m + c] = k.tables.get(Block::B33, ia - ib, ja - jb);
+            }
+        }
+        if !self.nf.factor(&a, m) {
+            self.cset.clear();
+            self.cpos.iter_mut().for_each(|v| *v = NONE);
+        }
+        self.z1_ok = false;
+        self.stats.refactorisations += 1;
+    }
+
+    fn normal_push(&mut self, k: &Kernel, q: usize) -> bool {
+        let (i, j) = k.mesh.index[q];
+        let col: Vec<f64> = self
+            .cset
+            .iter()
+            .map(|&b| {
+                let (ib, jb) = k.mesh.index[b];
+                k.tables.get(Block::B33, i - ib, j - jb)
+            })
+            .collect();
+        if !self.nf.push(&col, k.tables.get(Block::B33, 0, 0)) {
+            return false;
+        }
+        self.cpos[q] = self.cset.len();
+        self.cset.push(q);
+        self.stats.factor_updates += 1;
+        true
+    }
+
+    fn normal_remove(&mut self, q: usize) {
+        let a = self.cpos[q];
+        self.nf.remove(a);
+        self.cset.remove(a);
+        self.cpos[q] = NONE;
+        for &b in &self.cset[a..] {
+            self.cpos[b] -= 1;
+        }
+        self.stats.factor_updates += 1;
+    }
+
+    fn normal(
+        &mut self,
+        k: &Kernel,
+        h: &[f64],
+        load: NormalLoad,
+        tol: f64,
+        max_iter: usize,
+        want_gap: bool,
+    ) -> Result<NormalResult> {
+        let n = self.n;
+        check_array("h", h, n)?;
+        check_positive("tol", tol)?;
+        if max_iter == 0 {
+            return Err(KernelError::config("max_iter", "must be >= 1, got 0"));
+        }
+        let trivial = match load {
+            NormalLoad::Approach(d) => {
+                check_finite("approach_m", d)?;
+                h.iter().all(|&v| v - d >= 0.0)
+            }
+            NormalLoad::Force(f) => {
+                check_finite("normal_force_N", f)?;
+                f <= 0.0
+            }
+        };
+        if trivial || self.cset.is_empty() {
+            // Cold start (or no contact): the iterative solver, then factor its contact set.
+            let warm = self.pressure.iter().any(|&v| v > 0.0);
+            let r = solve_normal(
+                k,
+                h,
+                load,
+                warm.then_some(&self.pressure[..]),
+                tol,
+                max_iter,
+            )?;
+            self.rebuild_normal(k, &r.contact);
+            self.pressure.copy_from_slice(&r.pressure);
+            return Ok(self.with_gap(k, r, h, want_gap));
+        }
+        let dself = k.tables.get(Block::B33, 0, 0);
+        let area = k.mesh.node_area();
+        let mut p = vec![0.0; n];
+        let mut z2: Vec<f64> = Vec::new();
+        for pass in 1..=MAX_OUTER {
+            self.stats.normal_passes += 1;
+            let m = self.cset.len();
+            z2.clear();
+            z2.extend(self.cset.iter().map(|&q| h[q]));
+            self.nf.solve(&mut z2);
+            if !self.z1_ok {
+                self.z1.clear();
+                self.z1.resize(m, 1.0);
+                self.nf.solve(&mut self.z1);
+                self.z1_ok = true;
+            }
+            let delta = match load {
+                NormalLoad::Approach(d) => d,
+                NormalLoad::Force(f) => {
+                    (f / area + z2.iter().sum::<f64>()) / self.z1.iter().sum::<f64>()
+                }
+            };
+            p.iter_mut().for_each(|v| *v = 0.0);
+            for (a, &q) in self.cset.iter().enumerate() {
+                p[q] = delta * self.z1[a] - z2[a];
+            }
+            let pmax = p.iter().copied().fold(0.0, f64::max);
+            if pmax.is_nan() || pmax <= 0.0 || !delta.is_finite() {
+                break; // degenerate: let the iterative solver sort it out
+            }
+            // Natural residual |min(p, e/d)| / pmax: on C, e = 0 so it is max(−p, 0); off C,
+            // p = 0 so it is max(−e/d, 0); only nodes with h − δ < 0 can have e < 0.
+            let mut residual: f64 = 0.0;
+            let mut drop: Vec<usize> = Vec::new();
+            for &q in &self.cset {
+                let r = (-p[q]).max(0.0) / pmax;
+                residual = residual.max(r);
+                if r > tol {
+                    drop.push(q);
+                }
+            }
+            let mask: Vec<bool> = self.cpos.iter().map(|&c| c != NONE).collect();
+            let segs = Segments::from_mask(&k.mesh, &mask);
+            let tab = &k.tables.data[Block::B33 as usize];
+            let mut admit: Vec<(f64, usize)> = Vec::new();
+            for q in 0..n {
+                if mask[q] || h[q] >= delta {
+                    continue;
+                }
+                let e = apply_at(&k.mesh, tab, &k.tables, &segs, &p, q, 0) + h[q] - delta;
+                let r = (-e / dself).max(0.0) / pmax;
+                residual = residual.max(r);
+                if r > tol {
+                    admit.push((e, q));
+                }
+            }
+            if drop.is_empty() && admit.is_empty() {
+                for v in p.iter_mut() {
+                    *v = v.max(0.0);
+                }
+                self.pressure.copy_from_slice(&p);
+                let gap = Vec::new();
+                let r = finish(k, p, gap, delta, pass, residual);
+                return Ok(self.with_gap(k, r, h, want_gap));
+            }
+            for q in drop.into_iter().rev() {
+                self.normal_remove(q);
+            }
+            // The deepest penetrations first (a later one may be cured by an earlier one's load
+            // in the next pass, but admitting all at once is what settles fastest).
+            admit.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut ok = true;
+            for (_, q) in admit {
+                if !self.normal_push(k, q) {
+                    ok = false;
+                    break;
+                }
+            }
+            self.z1_ok = false;
+            if !ok || self.cset.is_empty() {
+                break;
+            }
+        }
+        // Fallback: the iterative solver from the current iterate.
+        self.stats.normal_fallbacks += 1;
+        for v in p.iter_mut() {
+            *v = v.max(0.0);
+        }
+        let warm = p.iter().any(|&v| v > 0.0);
+        let r = solve_normal(k, h, load, warm.then_some(&p[..]), tol, max_iter)?;
+        self.rebuild_normal(k, &r.contact);
+        self.pressure.copy_from_slice(&r.pressure);
+        Ok(self.with_gap(k, r, h, want_gap))
+    }
+
+    /// Fill (or clear) the full gap e = D33 p + h − δ of a normal result.
+    fn with_gap(&self, k: &Kernel, mut r: NormalResult, h: &[f64], want_gap: bool) -> NormalResult {
+        if !want_gap {
+            r.gap = Vec::new();
+            return r;
+        }
+        if r.gap.len() == self.n {
+            return r;
+        }
+        let segs = Segments::from_mask(&k.mesh, &r.contact);
+        let tab = &k.tables.data[Block::B33 as usize];
+        r.gap = (0..self.n)
+            .map(|q| {
+                if r.contact[q] {
+                    0.0
+                } else {
+                    apply_at(&k.mesh, tab, &k.tables, &segs, &r.pressure, q, 0) + h[q] - r.approach
+                }
+            })
+            .collect();
+        r
+    }
+
+    // ---------------------------------------------------------------- tangential problem
+
+    fn stick_column(&self, k: &Kernel, q: usize, comp: usize) -> Vec<f64> {
+        let (i, j) = k.mesh.index[q];
+        let mut col = Vec::with_capacity(2 * self.sset.len() + 1);
+        for &b in &self.sset {
+            let (ib, jb) = k.mesh.index[b];
+            let (di, dj) = (i - ib, j - jb);
+            let c12 = k.tables.get(Block::B12, di, dj);
+            if comp == 0 {
+                col.push(k.tables.get(Block::B11, di, dj));
+                col.push(c12);
+            } else {
+                col.push(c12);
+                col.push(k.tables.get(Block::B22, di, dj));
+            }
+        }
+        col
+    }
+
+    fn stick_push(&mut self, k: &Kernel, q: usize) -> bool {
+        let cx = self.stick_column(k, q, 0);
+        if !self.tf.push(&cx, k.tables.get(Block::B11, 0, 0)) {
+            return false;
+        }
+        let mut cy = self.stick_column(k, q, 1);
+        cy.push(k.tables.get(Block::B12, 0, 0));
+        if !self.tf.push(&cy, k.tables.get(Block::B22, 0, 0)) {
+            self.tf.remove(self.tf.len() - 1);
+            return false;
+        }
+        self.spos[q] = self.sset.len();
+        self.sset.push(q);
+        self.stats.factor_updates += 1;
+        true
+    }
+
+    fn stick_remove(&mut self, q: usize) {
+        let a = self.spos[q];
+        self.tf.remove(2 * a + 1);
+        self.tf.remove(2 * a);
+        self.sset.remove(a);
+        self.spos[q] = NONE;
+        for &b in &self.sset[a..] {
+            self.spos[b] -= 1;
+        }
+        self.stats.factor_updates += 1;
+    }
+
+    fn rebuild_stick(&mut self, k: &Kernel, stick: &[bool]) {
+        self.sset.clear();
+        self.spos.iter_mut().for_each(|v| *v = NONE);
+        for (q, &s) in stick.iter().enumerate() {
+            if s {
+                self.spos[q] = self.sset.len();
+                self.sset.push(q);
+            }
+        }
+        let m = 2 * self.sset.len();
+        let mut a = vec![0.0; m * m];
+        for (r, &qa) in self.sset.iter().enumerate() {
+            let (ia, ja) = k.mesh.index[qa];
+            for (c, &qb) in self.sset.iter().enumerate() {
+                let (ib, jb) = k.mesh.index[qb];
+                let (di, dj) = (ia - ib, ja - jb);
+                let (c11, c22, c12) = (
+                    k.tables.get(Block::B11, di, dj),
+                    k.tables.get(Block::B22, di, dj),
+                    k.tables.get(Block::B12, di, dj),
+                );
+                a[(2 * r) * m + 2 * c] = c11;
+                a[(2 * r) * m + 2 * c + 1] = c12;
+                a[(2 * r + 1) * m + 2 * c] = c12;
+                a[(2 * r + 1) * m + 2 * c + 1] = c22;
+            }
+        }
+        if !self.tf.factor(&a, m) {
+            self.sset.clear();
+            self.spos.iter_mut().for_each(|v| *v = NONE);
+        }
+        self.stats.refactorisations += 1;
+    }
+
+    /// Keep the state for the next step: tractions and D p at the contact nodes (u = S − b).
+    #[allow(clippy::too_many_arguments)]
+    fn remember(
+        &mut self,
+        contact: &[bool],
+        r: &TangentialResult,
+        bx: &[f64],
+        by: &[f64],
+        slip_sx: &[f64],
+        slip_sy: &[f64],
+        slip: &[bool],
+    ) {
+        for q in 0..self.n {
+            if contact[q] {
+                let (sx, sy) = if slip[q] {
+                    (slip_sx[q], slip_sy[q])
+                } else {
+                    (0.0, 0.0)
+                };
+                self.ux[q] = sx - bx[q];
+                self.uy[q] = sy - by[q];
+            }
+        }
+        self.tx.copy_from_slice(&r.tx);
+        self.ty.copy_from_slice(&r.ty);
+        self.prev_contact.copy_from_slice(contact);
+        self.has_prev = true;
+    }
+
+    fn tangential(
+        &mut self,
+        k: &Kernel,
+        pz: &[f64],
+        roll: &Rolling,
+        tol: f64,
+        max_iter: usize,
+    ) -> Result<TangentialResult> {
+        validate(k, pz, roll, tol, max_iter)?;
+        let n = self.n;
+        let mesh = &k.mesh;
+        let l = mesh.l;
+        let contact: Vec<bool> = pz.iter().map(|&v| v > 0.0).collect();
+        let g: Vec<f64> = pz.iter().map(|&v| roll.friction * v).collect();
+        let gmax = g.iter().copied().fold(0.0, f64::max);
+        // b = W − u′ at the contact nodes (eqs 8–9).
+        let mut bx = vec![0.0; n];
+        let mut by = vec![0.0; n];
+        let prev_nonzero: Vec<bool> = (0..n)
+            .map(|q| self.tx[q] != 0.0 || self.ty[q] != 0.0)
+            .collect();
+        let prev_segs = Segments::from_mask(mesh, &prev_nonzero);
+        for q in 0..n {
+            if !contact[q] {
+                continue;
+            }
+            bx[q] = l * (roll.creep_x - mesh.y[q] * roll.spin);
+            by[q] = l * (roll.creep_y + mesh.x[q] * roll.spin);
+            if self.has_prev && !prev_segs.is_empty() {
+                let (i, j) = mesh.index[q];
+                let (ux, uy) = match mesh.node_at(i + 1, j) {
+                    Some(q1) if self.prev_contact[q1] => (self.ux[q1], self.uy[q1]),
+                    _ => apply_tangential_at(mesh, &k.tables, &prev_segs, &self.tx, &self.ty, q, 1),
+                };
+                bx[q] -= ux;
+                by[q] -= uy;
+            }
+        }
+        if gmax == 0.0 {
+            let zero = vec![0.0; n];
+            let r = assemble(
+                k,
+                zero.clone(),
+                zero.clone(),
+                zero.clone(),
+                zero,
+                &contact,
+                &g,
+                0,
+                0.0,
+            );
+            let none = vec![false; n];
+            self.sset.clear();
+            self.spos.iter_mut().for_each(|v| *v = NONE);
+            self.tf.clear();
+            self.remember(&contact, &r, &bx, &by, &bx, &by, &none);
+            return Ok(r);
+        }
+        // Sets for the new contact set: stick and slip nodes that stay keep their status (a
+        // slip node its direction); nodes new to the contact start in stick.
+        let leaving: Vec<usize> = self.sset.iter().copied().filter(|&q| !contact[q]).collect();
+        for q in leaving.into_iter().rev() {
+            self.stick_remove(q);
+        }
+        let mut slip = vec![false; n];
+        let mut entering = Vec::new();
+        for q in 0..n {
+            if !contact[q] || self.spos[q] != NONE {
+                continue;
+            }
+            let m = self.tx[q].hypot(self.ty[q]);
+            if self.has_prev
+                && self.prev_contact[q]
+                && m > 0.0
+                && self.dir_x[q].hypot(self.dir_y[q]) > 0.5
+            {
+                slip[q] = true;
+            } else {
+                entering.push(q);
+            }
+        }
+        if self.sset.is_empty() && entering.len() > 8 {
+            let mut stick = vec![false; n];
+            for &q in &entering {
+                stick[q] = true;
+            }
+            self.rebuild_stick(k, &stick);
+        } else {
+            for q in entering {
+                if !self.stick_push(k, q) {
+                    return self
+                        .tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
+                }
+            }
+        }
+        let d = k.tables.get(Block::B11, 0, 0);
+        // Contact nodes in node order (index c); the rows of D of the slip nodes against them
+        // are gathered once per step (row x then row y, columns interleaved x_c, y_c): both
+        // products of a pass are then dense, S_Sl = b + D_Sl,C p and, by symmetry,
+        // D_St,Sl p_Sl = Σ_Sl (p_x row_x + p_y row_y) restricted to the stick columns.
+        let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+        let nc = clist.len();
+        let mut cidx = vec![NONE; n];
+        for (c, &q) in clist.iter().enumerate() {
+            cidx[q] = c;
+        }
+        let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n];
+        let gather = |q: usize| -> Vec<f64> {
+            let (i, j) = mesh.index[q];
+            let mut r = vec![0.0; 4 * nc];
+            let (rx, ry) = r.split_at_mut(2 * nc);
+            for (c, &b) in clist.iter().enumerate() {
+                let (ib, jb) = mesh.index[b];
+                let (di, dj) = (i - ib, j - jb);
+                let c12 = k.tables.get(Block::B12, di, dj);
+                rx[2 * c] = k.tables.get(Block::B11, di, dj);
+                rx[2 * c + 1] = c12;
+                ry[2 * c] = c12;
+                ry[2 * c + 1] = k.tables.get(Block::B22, di, dj);
+            }
+            r
+        };
+        let mut pc = vec![0.0; 2 * nc];
+        let mut acc = vec![0.0; 2 * nc];
+        let mut sx = vec![0.0; n];
+        let mut sy = vec![0.0; n];
+        let mut rhs: Vec<f64> = Vec::new();
+        let simd = k.tables.avx2_fma;
+        // Anderson acceleration of the sweeps while the sets stay fixed, dropped when the
+        // residual grows (the map is only locally smooth).
+        let mut anderson: Option<(Vec<usize>, Anderson)> = None;
+        let mut last_residual = f64::INFINITY;
+        for pass in 1..=MAX_OUTER {
+            self.stats.tangential_passes += 1;
+            // Slip tractions on the bound, stick tractions from the factor.
+            pc.iter_mut().for_each(|v| *v = 0.0);
+            acc.iter_mut().for_each(|v| *v = 0.0);
+            for &q in &clist {
+                if !slip[q] {
+                    continue;
+                }
+                let c = cidx[q];
+                let (tx, ty) = (g[q] * self.dir_x[q], g[q] * self.dir_y[q]);
+                pc[2 * c] = tx;
+                pc[2 * c + 1] = ty;
+                if rows[q].is_empty() {
+                    rows[q] = gather(q);
+                }
+                let (rx, ry) = rows[q].split_at(2 * nc);
+                axpy2(simd, &mut acc, tx, rx, ty, ry);
+            }
+            rhs.clear();
+            for &q in &self.sset {
+                let c = cidx[q];
+                rhs.push(-bx[q] - acc[2 * c]);
+                rhs.push(-by[q] - acc[2 * c + 1]);
+            }
+            self.tf.solve(&mut rhs);
+            for (a, &q) in self.sset.iter().enumerate() {
+                let c = cidx[q];
+                pc[2 * c] = rhs[2 * a];
+                pc[2 * c + 1] = rhs[2 * a + 1];
+            }
+            // Natural residual |p − Π(p − S/d)| / g_max and the set changes it calls for.
+            let mut residual: f64 = 0.0;
+            let mut to_slip = Vec::new();
+            let mut to_stick = Vec::new();
+            for &q in &self.sset {
+                let c = cidx[q];
+                let m = (pc[2 * c] * pc[2 * c] + pc[2 * c + 1] * pc[2 * c + 1]).sqrt();
+                let r = (m - g[q]).max(0.0) / gmax;
+                residual = residual.max(r);
+                if r > tol {
+                    to_slip.push(q);
+                }
+            }
+            for &q in &clist {
+                if !slip[q] {
+                    continue;
+                }
+                let c = cidx[q];
+                let (rx, ry) = rows[q].split_at(2 * nc);
+                sx[q] = bx[q] + dot_fast(simd, rx, &pc);
+                sy[q] = by[q] + dot_fast(simd, ry, &pc);
+                let (tx, ty) = (pc[2 * c], pc[2 * c + 1]);
+                let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
+                let (qx, qy) = project(vx, vy, g[q]);
+                let r = ((qx - tx).powi(2) + (qy - ty).powi(2)).sqrt() / gmax;
+                residual = residual.max(r);
+                // Inside the disc after its block update: the node sticks.
+                if r > tol && (vx * vx + vy * vy).sqrt() < g[q] {
+                    to_stick.push(q);
+                }
+            }
+            if residual <= tol && to_slip.is_empty() && to_stick.is_empty() {
+                let mut px = vec![0.0; n];
+                let mut py = vec![0.0; n];
+                for (c, &q) in clist.iter().enumerate() {
+                    // Stick tractions within rounding of their bound are put on it.
+                    (px[q], py[q]) = project(pc[2 * c], pc[2 * c + 1], g[q]);
+                    if !slip[q] {
+                        self.dir_x[q] = 0.0;
+                        self.dir_y[q] = 0.0;
+                    }
+                }
+                let (rsx, rsy) = (sx.clone(), sy.clone());
+                let r = assemble(k, px, py, sx, sy, &contact, &g, pass, residual);
+                self.remember(&contact, &r, &bx, &by, &rsx, &rsy, &slip);
+                return Ok(r);
+            }
+            // New slip directions: one projected Gauss–Seidel sweep over the slip nodes
+            // (leading edge first), S of the later nodes updated with each change. The Jacobi
+            // form (all nodes from the same S) diverges once the slip zone is large, a node
+            // being coupled to its neighbours as strongly as to itself; the sequential sweep
+            // is the convergent block Gauss–Seidel of the convex problem, with the stick block
+            // solved exactly by the factor.
+            let slist: Vec<usize> = clist.iter().rev().copied().filter(|&q| slip[q]).collect();
+            let before: Vec<f64> = slist
+                .iter()
+                .map(|&q| self.dir_x[q] * g[q])
+                .chain(slist.iter().map(|&q| self.dir_y[q] * g[q]))
+                .collect();
+            for (a, &q) in slist.iter().enumerate() {
+                let c = cidx[q];
+                let (tx, ty) = (pc[2 * c], pc[2 * c + 1]);
+                let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
+                let v = (vx * vx + vy * vy).sqrt();
+                if v == 0.0 {
+                    continue;
+                }
+                self.dir_x[q] = vx / v;
+                self.dir_y[q] = vy / v;
+                let sc = if v > g[q] { g[q] / v } else { 1.0 };
+                let (dx, dy) = (vx * sc - tx, vy * sc - ty);
+                pc[2 * c] = vx * sc;
+                pc[2 * c + 1] = vy * sc;
+                // Only the nodes still to come in this sweep need it (S is recomputed from
+                // scratch at the next pass).
+                for &j in &slist[a + 1..] {
+                    let (rx, ry) = rows[j].split_at(2 * nc);
+                    sx[j] += rx[2 * c] * dx + rx[2 * c + 1] * dy;
+                    sy[j] += ry[2 * c] * dx + ry[2 * c + 1] * dy;
+                }
+            }
+            let fixed_sets = to_stick.is_empty() && to_slip.is_empty();
+            if !fixed_sets || residual > 2.0 * last_residual {
+                anderson = None;
+            }
+            last_residual = residual;
+            if fixed_sets && !slist.is_empty() {
+                let ns = slist.len();
+                if anderson.as_ref().is_none_or(|(l, _)| *l != slist) {
+                    anderson = Some((slist.clone(), Anderson::new(2 * ns, ANDERSON_DEPTH)));
+                }
+                if let Some((_, acc)) = anderson.as_mut() {
+                    let after: Vec<f64> = slist
+                        .iter()
+                        .map(|&q| self.dir_x[q] * g[q])
+                        .chain(slist.iter().map(|&q| self.dir_y[q] * g[q]))
+                        .collect();
+                    let next = acc.step(&before, &after);
+                    for (a, &q) in slist.iter().enumerate() {
+                        let (vx, vy) = (next[a], next[ns + a]);
+                        let v = (vx * vx + vy * vy).sqrt();
+                        if v > 0.0 {
+                            self.dir_x[q] = vx / v;
+                            self.dir_y[q] = vy / v;
+                        }
+                    }
+                }
+            }
+            for q in to_stick {
+                slip[q] = false;
+                if !self.stick_push(k, q) {
+                    return self
+                        .tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
+                }
+            }
+            for q in to_slip {
+                let c = cidx[q];
+                let (tx, ty) = (pc[2 * c], pc[2 * c + 1]);
+                let m = (tx * tx + ty * ty).sqrt();
+                self.stick_remove(q);
+                slip[q] = true;
+                self.dir_x[q] = tx / m;
+                self.dir_y[q] = ty / m;
+            }
+        }
+        self.tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by)
+    }
+
+    /// The iterative (projected Gauss–Seidel) step from the previous tractions; the stick
+    /// factor is then rebuilt from its result.
+    #[allow(clippy::too_many_arguments)]
+    fn tangential_fallback(
+        &mut self,
+        k: &Kernel,
+        pz: &[f64],
+        roll: &Rolling,
+        tol: f64,
+        max_iter: usize,
+        contact: &[bool],
+        bx: &[f64],
+        by: &[f64],
+    ) -> Result<TangentialResult> {
+        self.stats.tangential_fallbacks += 1;
+        let prev = self.has_prev.then(|| (self.tx.clone(), self.ty.clone()));
+        let r = transient_core(
+            k,
+            pz,
+            roll,
+            prev.as_ref().map(|(x, y)| (&x[..], &y[..])),
+            None,
+            tol,
+            max_iter,
+        )?;
+        let slip: Vec<bool> = (0..self.n).map(|q| contact[q] && !r.stick[q]).collect();
+        for (q, &sl) in slip.iter().enumerate() {
+            let m = r.tx[q].hypot(r.ty[q]);
+            if sl && m > 0.0 {
+                self.dir_x[q] = r.tx[q] / m;
+                self.dir_y[q] = r.ty[q] / m;
+            } else {
+                self.dir_x[q] = 0.0;
+                self.dir_y[q] = 0.0;
+            }
+        }
+        self.rebuild_stick(k, &r.stick);
+        // u = S − b at slip nodes; the GS result's S is zero in stick.
+        self.remember(contact, &r, bx, by, &r.sx.clone(), &r.sy.clone(), &slip);
+        Ok(r)
+    }
+}
+
+/// Σ aᵢbᵢ, by an AVX2+FMA build where `simd` (run-time detected) says the CPU has it.
+#[inline]
+fn dot_fast(simd: bool, a: &[f64], b: &[f64]) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if simd {
+            // SAFETY: `simd` is the kernel's run-time detection of AVX2 and FMA.
+            return unsafe { dot_avx2(a, b) };
+        }
+    }
+    let _ = simd;
+    dot(a, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
+    dot(a, b)
+}
+
+/// acc += s·u + t·v (same dispatch as [`dot_fast`]).
+#[inline]
+fn axpy2(simd: bool, acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if simd {
+            // SAFETY: `simd` is the kernel's run-time detection of AVX2 and FMA.
+            return unsafe { axpy2_avx2(acc, s, u, t, v) };
+        }
+    }
+    let _ = simd;
+    axpy2_generic(acc, s, u, t, v);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn axpy2_avx2(acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
+    axpy2_generic(acc, s, u, t, v);
+}
+
+#[inline(always)]
+fn axpy2_generic(acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
+    for ((a, &x), &y) in acc.iter_mut().zip(u).zip(v) {
+        *a += s * x + t * y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{solve_normal, solve_transient};
+
+    /// h of the paper's wheel on rail with a 10 µm, 40 mm sinusoid under the patch, shifted.
+    fn h_at(k: &Kernel, shift: f64, amp: f64) -> Vec<f64> {
+        let m = &k.mesh;
+        (0..m.n())
+            .map(|q| {
+                let (x, y) = (m.x[q], m.y[q]);
+                x * x / (2.0 * 0.5)
+                    + y * y / (2.0 * 0.3)
+                    + amp * (2.0 * std::f64::consts::PI * (x + shift) / 0.04).sin()
+            })
+            .collect()
+    }
+
+    /// Runs `steps` steps with the stepper and with the iterative solvers (each warm-started
+    /// from its own previous step) and returns the largest differences of pressure and
+    /// tractions relative to p_max and μ p_max, and the stepper.
+    fn compare(
+        k: &Kernel,
+        steps: usize,
+        load: impl Fn(usize) -> NormalLoad,
+        roll: impl Fn(usize) -> Rolling,
+        amp: f64,
+        tol: f64,
+    ) -> (f64, f64, Stepper) {
+        let mut st = Stepper::new(k);
+        let (mut dp, mut dt) = (0.0f64, 0.0f64);
+        let mut p_ref: Option<Vec<f64>> = None;
+        let mut t_ref: Option<(Vec<f64>, Vec<f64>)> = None;
+        for s in 1..=steps {
+            let h = h_at(k, s as f64 * k.mesh.l, amp);
+            let (nr, tr) = st
+                .step(k, &h, load(s), &roll(s), tol, 20_000, true)
+                .unwrap();
+            let rn = solve_normal(k, &h, load(s), p_ref.as_deref(), tol, 20_000).unwrap();
+            let prev = t_ref.as_ref().map(|(x, y)| (&x[..], &y[..]));
+            let rt = solve_transient(k, &rn.pressure, &roll(s), prev, None, tol, 20_000).unwrap();
+            let pm = rn.max_pressure;
+            let mu = roll(s).friction;
+            assert!(
+                nr.residual <= tol && tr.residual <= tol,
+                "step {s}: residuals"
+            );
+            for q in 0..k.mesh.n() {
+                dp = dp.max((nr.pressure[q] - rn.pressure[q]).abs() / pm);
+                dt = dt.max((tr.tx[q] - rt.tx[q]).hypot(tr.ty[q] - rt.ty[q]) / (mu * pm));
+                assert!(
+                    (nr.gap[q] - rn.gap[q]).abs() <= 1e-6 * rn.approach,
+                    "gap at {q}"
+                );
+            }
+            assert!((tr.force_x - rt.force_x).abs() <= 1e-6 * mu * rn.normal_force);
+            p_ref = Some(rn.pressure);
+            t_ref = Some((rt.tx, rt.ty));
+        }
+        (dp, dt, st)
+    }
+
+    #[test]
+    fn stepper_equals_the_iterative_solvers_over_a_corrugated_rail() {
+        // Paper case (100 kN, ξ = 0.2 %, μ = 0.35) from rest over 36 mm of a 40 mm sinusoid:
+        // start-up transient, then a moving patch; both solvers to tol 1e-9.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let roll = Rolling {
+            creep_x: 0.002,
+            creep_y: 0.0,
+            spin: 0.0,
+            friction: 0.35,
+        };
+        let (dp, dt, st) = compare(&k, 36, |_| NormalLoad::Force(100e3), |_| roll, 10e-6, 1e-9);
+        // Two solutions each within the residual 1e-9 of the same problem: differences of a
+        // few 1e-9 relative (the residual bounds each one's distance to the exact solution
+        // through the conditioning of D, ~10 here).
+        assert!(dp < 2e-8, "pressure difference {dp:e}");
+        assert!(dt < 2e-8, "traction difference {dt:e}");
+        assert_eq!(st.stats.steps, 36);
+        assert_eq!(st.stats.normal_fallbacks + st.stats.tangential_fallbacks, 0);
+        // Once started, a step is a few passes, not a solve from scratch.
+        assert!(st.stats.refactorisations <= 3, "{:?}", st.stats);
+    }
+
+    #[test]
+    fn stepper_with_spin_lateral_creepage_and_prescribed_approach() {
+        // Slip directions far from uniform (spin and η), varying creepage, approach control.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let roll = |s: usize| Rolling {
+            creep_x: 0.001 * (1.0 + 0.3 * (s as f64 * 0.4).sin()),
+            creep_y: 0.0008,
+            spin: 0.4,
+            friction: 0.3,
+        };
+        let (dp, dt, st) = compare(&k, 24, |_| NormalLoad::Approach(8e-5), roll, 5e-6, 1e-9);
+        assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e} {:?}", st.stats);
+    }
+
+    #[test]
+    fn stepper_full_sliding_and_no_contact_and_reset() {
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let roll = Rolling {
+            creep_x: 0.05,
+            creep_y: 0.0,
+            spin: 0.0,
+            friction: 0.3,
+        };
+        let mut st = Stepper::new(&k);
+        let h = h_at(&k, 0.0, 0.0);
+        let mut last = None;
+        for _ in 0..20 {
+            last = Some(
+                st.step(&k, &h, NormalLoad::Force(80e3), &roll, 1e-9, 20_000, false)
+                    .unwrap(),
+            );
+        }
+        let (nr, tr) = last.unwrap();
+        assert!(nr.gap.is_empty(), "want_gap = false leaves the gap out");
+        // Large creepage: everything slides, |F| = μ Fn.
+        assert_eq!(tr.stick_fraction, 0.0);
+        let ratio = tr.force_x.hypot(tr.force_y) / (0.3 * nr.normal_force);
+        // (issue: 0.1 %; the B12 coupling turns the slip directions by ~1e-3 rad, so
+        // |Σ g e| falls short of Σ g by ~5e-6)
+        assert!(
+            (ratio - 1.0).abs() < 1e-4,
+            "ratio {ratio} stick {} {:?}",
+            tr.stick_fraction,
+            st.stats
+        );
+        assert!(tr.force_x < 0.0, "traction opposes the positive creepage");
+        // No contact: zero forces, not an error; then contact again.
+        let (n0, t0) = st
+            .step(&k, &h, NormalLoad::Force(0.0), &roll, 1e-9, 20_000, true)
+            .unwrap();
+        assert_eq!(n0.normal_force, 0.0);
+        assert_eq!(t0.force_x, 0.0);
+        let (n1, _) = st
+            .step(&k, &h, NormalLoad::Force(80e3), &roll, 1e-9, 20_000, true)
+            .unwrap();
+        assert!((n1.normal_force / 80e3 - 1.0).abs() < 1e-9);
+        // Reset: back to rest, the first step equals a fresh stepper's.
+        st.reset();
+        let mut fresh = Stepper::new(&k);
+        let a = st
+            .step(&k, &h, NormalLoad::Force(80e3), &roll, 1e-9, 20_000, true)
+            .unwrap();
+        let b = fresh
+            .step(&k, &h, NormalLoad::Force(80e3), &roll, 1e-9, 20_000, true)
+            .unwrap();
+        assert_eq!(a.1.tx, b.1.tx);
+        // A kernel of another size is refused with a named error.
+        let k2 = Kernel::new(2e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let e = st.step(
+            &k2,
+            &h_at(&k2, 0.0, 0.0),
+            NormalLoad::Force(1e3),
+            &roll,
+            1e-9,
+            10,
+            true,
+        );
+        assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "kernel"));
+        // Bad input is named, as in the iterative solvers.
+        let mut bad = h.clone();
+        bad[3] = f64::NAN;
+        let e = st.step(&k, &bad, NormalLoad::Force(1e3), &roll, 1e-9, 10, true);
+        assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "h"));
+    }
+}
