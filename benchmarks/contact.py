@@ -4,8 +4,11 @@ For the paper's wheel on rail (R_wheel 0.5 m, rail crown 0.3 m, 100 kN, ξ = 0.2
 element sizes 1.0, 0.5 and 0.25 mm (automatic potential area, margin 1.3): the set-up time of the
 influence tables, and the median time of one warm-started transient step (normal + tangential)
 once the start-up transient has passed, with N and the iteration counts; the growth of the step
-time with N; and the Python overhead per step (railcorr.contact.TransientRolling.step vs the raw
-``_core`` calls with the same arguments).
+time with N; the Python overhead per step (railcorr.contact.TransientRolling.step, which runs
+the compiled active-set stepper ``_core.TransientStepper``, minus the stepper's own timings);
+and, continuing from the same state, the same steps by the iterative kernel calls
+(``solve_normal`` warm-started + ``solve_tangential`` with the previous tractions): the solver
+the stepper replaced, for an A/B comparison in the same process.
 
 Two loadings: "smooth" (the same h every step: the normal problem is warm-started at its
 solution) and "corrugated" (a 40 mm / 10 µm sinusoid rolls under the patch: every step has a new
@@ -73,7 +76,7 @@ def _bench_size(
         over.append(times[-1] - st.normal.solve_time_s - st.tangential.solve_time_s)
         n_it.append(st.normal.iterations)
         t_it.append(st.tangential.iterations)
-    # the same steps through the raw kernel (no wrapper), continuing from the same state
+    # the same steps by the iterative kernel calls (the former path), from the same state
     last = roll.last
     assert last is not None
     kern = mesh.kernel
@@ -136,20 +139,24 @@ def main() -> None:
         ]
         print(f"\npaper case, {loading}: one warm-started transient step (normal + tangential)")
         print(
-            f"{'l [mm]':>7} {'N':>6} {'set-up [ms]':>12} {'step [ms]':>10} {'raw [ms]':>9} "
-            f"{'py [µs]':>8} {'it n/t':>9} {'steps':>6} {'ns/(N·sweep)':>14} {'warm-up':>8}"
+            f"{'l [mm]':>7} {'N':>6} {'set-up [ms]':>12} {'step [ms]':>10} {'iter. [ms]':>10} "
+            f"{'py [µs]':>8} {'passes n/t':>11} {'steps':>6} {'warm-up':>8}"
         )
         for r in rows:
-            per = r["raw_ms"] * 1e6 / (r["N"] * max(r["tang_it"], 1.0))  # ns per node and sweep
             print(
                 f"{r['l_mm']:7.2f} {r['N']:6d} {r['setup_s'] * 1e3:12.1f} {r['step_ms']:10.3f} "
-                f"{r['raw_ms']:9.3f} {r['overhead_us']:8.1f} "
-                f"{r['normal_it']:4.0f}/{r['tang_it']:<4.0f} {r['steps']:6d} {per:14.4f} "
+                f"{r['raw_ms']:10.3f} {r['overhead_us']:8.1f} "
+                f"{r['normal_it']:5.0f}/{r['tang_it']:<5.0f} {r['steps']:6d} "
                 f"{r['warmup_a']:6.1f} a"
             )
+        print("  step: TransientRolling.step (the stepper); iter.: the iterative kernel calls")
         for a, b in itertools.pairwise(rows):
-            slope = math.log(b["raw_ms"] / a["raw_ms"]) / math.log(b["N"] / a["N"])
-            print(f"  growth {a['N']} → {b['N']} nodes: step time ∝ N^{slope:.2f}")
+            slope = math.log(b["step_ms"] / a["step_ms"]) / math.log(b["N"] / a["N"])
+            slope_it = math.log(b["raw_ms"] / a["raw_ms"]) / math.log(b["N"] / a["N"])
+            print(
+                f"  growth {a['N']} → {b['N']} nodes: step time ∝ N^{slope:.2f} "
+                f"(iterative: N^{slope_it:.2f})"
+            )
 
 
 if __name__ == "__main__":

@@ -175,6 +175,12 @@ fn main() {
             }
         }
         let st = stp.stats;
+        println!(
+            "  mean over all {} steps: normal {:.4} ms, tangential {:.4} ms",
+            st.steps,
+            st.normal_s * 1e3 / st.steps as f64,
+            st.tangential_s * 1e3 / st.steps as f64
+        );
         if sf > 0.0 {
             println!(
                 "mean stick fraction {:.3}, normal passes/step {:.2}",

@@ -320,20 +320,32 @@ impl Tables {
     }
 }
 
-/// Σ a_k b_k with four independent accumulators (lets the compiler use SIMD lanes).
+/// Σ a_k b_k: 16 independent accumulators over blocks of 16 (four SIMD vectors in flight, so
+/// an FMA build is not bound by the add latency), then blocks of 4, then the tail.
 #[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
-    let ca = a.chunks_exact(4);
-    let cb = b.chunks_exact(4);
+    let mut wide = [0.0f64; 16];
+    let ca = a.chunks_exact(16);
+    let cb = b.chunks_exact(16);
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
+        for z in 0..16 {
+            wide[z] += x[z] * y[z];
+        }
+    }
+    let mut acc = [0.0f64; 4];
+    for z in 0..4 {
+        acc[z] = (wide[z] + wide[z + 4]) + (wide[z + 8] + wide[z + 12]);
+    }
+    let ca = ra.chunks_exact(4);
+    let cb = rb.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for z in 0..4 {
+            acc[z] += x[z] * y[z];
+        }
     }
     let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     for (x, y) in ra.iter().zip(rb) {

@@ -526,6 +526,21 @@ impl TransientStepper {
         .into_iter()
         .collect()
     }
+
+    /// Wall times (s) of the last step's normal and tangential problems.
+    #[getter]
+    fn last_times_s(&self) -> (f64, f64) {
+        (
+            self.stepper.stats.last_normal_s,
+            self.stepper.stats.last_tangential_s,
+        )
+    }
+
+    /// Total wall times (s) in the normal and tangential problems since creation.
+    #[getter]
+    fn total_times_s(&self) -> (f64, f64) {
+        (self.stepper.stats.normal_s, self.stepper.stats.tangential_s)
+    }
 }
 
 fn dir(py: Python<'_>, name: &str, v: i64) -> PyResult<usize> {

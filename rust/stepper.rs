@@ -41,7 +41,7 @@ const ANDERSON_DEPTH: usize = 4;
 const NONE: usize = usize::MAX;
 
 /// Counters over the stepper's life (diagnostics and benchmarks).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct StepStats {
     pub steps: usize,
     pub normal_passes: usize,
@@ -50,6 +50,12 @@ pub struct StepStats {
     pub refactorisations: usize,
     pub normal_fallbacks: usize,
     pub tangential_fallbacks: usize,
+    /// Wall time in the normal and the tangential problems, s.
+    pub normal_s: f64,
+    pub tangential_s: f64,
+    /// The same for the last step alone, s.
+    pub last_normal_s: f64,
+    pub last_tangential_s: f64,
 }
 
 /// The state carried from one transient step to the next.
@@ -76,6 +82,9 @@ pub struct Stepper {
     uy: Vec<f64>,
     prev_contact: Vec<bool>,
     has_prev: bool,
+    /// Gathered D rows of slip nodes against `row_clist` (kept while the contact set stays).
+    rows: Vec<Vec<f64>>,
+    row_clist: Vec<usize>,
     pub stats: StepStats,
 }
 
@@ -112,6 +121,8 @@ impl Stepper {
             uy: vec![0.0; n],
             prev_contact: vec![false; n],
             has_prev: false,
+            rows: vec![Vec::new(); n],
+            row_clist: Vec::new(),
             stats: StepStats::default(),
         }
     }
@@ -146,8 +157,14 @@ impl Stepper {
                 ),
             ));
         }
+        let t0 = std::time::Instant::now();
         let nr = self.normal(k, h, load, tol, max_iter, want_gap)?;
+        let t1 = std::time::Instant::now();
         let tr = self.tangential(k, &nr.pressure, roll, tol, max_iter)?;
+        self.stats.last_normal_s = (t1 - t0).as_secs_f64();
+        self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
+        self.stats.normal_s += self.stats.last_normal_s;
+        self.stats.tangential_s += self.stats.last_tangential_s;
         self.stats.steps += 1;
         Ok((nr, tr))
     }
@@ -577,31 +594,47 @@ impl Stepper {
         }
         let d = k.tables.get(Block::B11, 0, 0);
         // Contact nodes in node order (index c); the rows of D of the slip nodes against them
-        // are gathered once per step (row x then row y, columns interleaved x_c, y_c): both
-        // products of a pass are then dense, S_Sl = b + D_Sl,C p and, by symmetry,
-        // D_St,Sl p_Sl = Σ_Sl (p_x row_x + p_y row_y) restricted to the stick columns.
+        // are gathered (row x = [D11 | D12], row y = [D12 | D22] over the contact nodes, as
+        // contiguous copies of the lattice tables per run of a lattice row) and kept while the
+        // contact set stays the same: both products of a pass are then dense,
+        // S_Sl = b + D_Sl,C p and, by symmetry, D_St,Sl p_Sl = Σ_Sl (p_x row_x + p_y row_y)
+        // restricted to the stick columns. p is held as [p_x | p_y] over the contact nodes.
         let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
         let nc = clist.len();
         let mut cidx = vec![NONE; n];
         for (c, &q) in clist.iter().enumerate() {
             cidx[q] = c;
         }
-        let mut rows: Vec<Vec<f64>> = vec![Vec::new(); n];
+        if self.row_clist != clist {
+            self.rows.iter_mut().for_each(Vec::clear);
+            self.row_clist.clone_from(&clist);
+        }
+        let mut runs: Vec<(usize, usize, i64, i64)> = Vec::new();
+        for (c, &q) in clist.iter().enumerate() {
+            match runs.last_mut() {
+                Some(r) if clist[r.0 + r.1 - 1] + 1 == q && mesh.index[q].1 == r.3 => r.1 += 1,
+                _ => runs.push((c, 1, mesh.index[q].0, mesh.index[q].1)),
+            }
+        }
         let gather = |q: usize| -> Vec<f64> {
             let (i, j) = mesh.index[q];
             let mut r = vec![0.0; 4 * nc];
-            let (rx, ry) = r.split_at_mut(2 * nc);
-            for (c, &b) in clist.iter().enumerate() {
-                let (ib, jb) = mesh.index[b];
-                let (di, dj) = (i - ib, j - jb);
-                let c12 = k.tables.get(Block::B12, di, dj);
-                rx[2 * c] = k.tables.get(Block::B11, di, dj);
-                rx[2 * c + 1] = c12;
-                ry[2 * c] = c12;
-                ry[2 * c + 1] = k.tables.get(Block::B22, di, dj);
+            let (t11, t22, t12) = (
+                &k.tables.data[Block::B11 as usize],
+                &k.tables.data[Block::B22 as usize],
+                &k.tables.data[Block::B12 as usize],
+            );
+            for &(c0, len, i0, j0) in &runs {
+                let b0 = k.tables.row_start(i, j, 0, i0, j0);
+                let src = b0..b0 + len;
+                r[c0..c0 + len].copy_from_slice(&t11[src.clone()]);
+                r[nc + c0..nc + c0 + len].copy_from_slice(&t12[src.clone()]);
+                r[2 * nc + c0..2 * nc + c0 + len].copy_from_slice(&t12[src.clone()]);
+                r[3 * nc + c0..3 * nc + c0 + len].copy_from_slice(&t22[src]);
             }
             r
         };
+        let mut rows = std::mem::take(&mut self.rows);
         let mut pc = vec![0.0; 2 * nc];
         let mut acc = vec![0.0; 2 * nc];
         let mut sx = vec![0.0; n];
@@ -623,8 +656,8 @@ impl Stepper {
                 }
                 let c = cidx[q];
                 let (tx, ty) = (g[q] * self.dir_x[q], g[q] * self.dir_y[q]);
-                pc[2 * c] = tx;
-                pc[2 * c + 1] = ty;
+                pc[c] = tx;
+                pc[nc + c] = ty;
                 if rows[q].is_empty() {
                     rows[q] = gather(q);
                 }
@@ -634,14 +667,14 @@ impl Stepper {
             rhs.clear();
             for &q in &self.sset {
                 let c = cidx[q];
-                rhs.push(-bx[q] - acc[2 * c]);
-                rhs.push(-by[q] - acc[2 * c + 1]);
+                rhs.push(-bx[q] - acc[c]);
+                rhs.push(-by[q] - acc[nc + c]);
             }
             self.tf.solve(&mut rhs);
             for (a, &q) in self.sset.iter().enumerate() {
                 let c = cidx[q];
-                pc[2 * c] = rhs[2 * a];
-                pc[2 * c + 1] = rhs[2 * a + 1];
+                pc[c] = rhs[2 * a];
+                pc[nc + c] = rhs[2 * a + 1];
             }
             // Natural residual |p − Π(p − S/d)| / g_max and the set changes it calls for.
             let mut residual: f64 = 0.0;
@@ -649,7 +682,7 @@ impl Stepper {
             let mut to_stick = Vec::new();
             for &q in &self.sset {
                 let c = cidx[q];
-                let m = (pc[2 * c] * pc[2 * c] + pc[2 * c + 1] * pc[2 * c + 1]).sqrt();
+                let m = (pc[c] * pc[c] + pc[nc + c] * pc[nc + c]).sqrt();
                 let r = (m - g[q]).max(0.0) / gmax;
                 residual = residual.max(r);
                 if r > tol {
@@ -664,7 +697,7 @@ impl Stepper {
                 let (rx, ry) = rows[q].split_at(2 * nc);
                 sx[q] = bx[q] + dot_fast(simd, rx, &pc);
                 sy[q] = by[q] + dot_fast(simd, ry, &pc);
-                let (tx, ty) = (pc[2 * c], pc[2 * c + 1]);
+                let (tx, ty) = (pc[c], pc[nc + c]);
                 let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
                 let (qx, qy) = project(vx, vy, g[q]);
                 let r = ((qx - tx).powi(2) + (qy - ty).powi(2)).sqrt() / gmax;
@@ -679,13 +712,14 @@ impl Stepper {
                 let mut py = vec![0.0; n];
                 for (c, &q) in clist.iter().enumerate() {
                     // Stick tractions within rounding of their bound are put on it.
-                    (px[q], py[q]) = project(pc[2 * c], pc[2 * c + 1], g[q]);
+                    (px[q], py[q]) = project(pc[c], pc[nc + c], g[q]);
                     if !slip[q] {
                         self.dir_x[q] = 0.0;
                         self.dir_y[q] = 0.0;
                     }
                 }
                 let (rsx, rsy) = (sx.clone(), sy.clone());
+                self.rows = rows;
                 let r = assemble(k, px, py, sx, sy, &contact, &g, pass, residual);
                 self.remember(&contact, &r, &bx, &by, &rsx, &rsy, &slip);
                 return Ok(r);
@@ -704,7 +738,7 @@ impl Stepper {
                 .collect();
             for (a, &q) in slist.iter().enumerate() {
                 let c = cidx[q];
-                let (tx, ty) = (pc[2 * c], pc[2 * c + 1]);
+                let (tx, ty) = (pc[c], pc[nc + c]);
                 let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
                 let v = (vx * vx + vy * vy).sqrt();
                 if v == 0.0 {
@@ -714,14 +748,14 @@ impl Stepper {
                 self.dir_y[q] = vy / v;
                 let sc = if v > g[q] { g[q] / v } else { 1.0 };
                 let (dx, dy) = (vx * sc - tx, vy * sc - ty);
-                pc[2 * c] = vx * sc;
-                pc[2 * c + 1] = vy * sc;
+                pc[c] = vx * sc;
+                pc[nc + c] = vy * sc;
                 // Only the nodes still to come in this sweep need it (S is recomputed from
                 // scratch at the next pass).
                 for &j in &slist[a + 1..] {
                     let (rx, ry) = rows[j].split_at(2 * nc);
-                    sx[j] += rx[2 * c] * dx + rx[2 * c + 1] * dy;
-                    sy[j] += ry[2 * c] * dx + ry[2 * c + 1] * dy;
+                    sx[j] += rx[c] * dx + rx[nc + c] * dy;
+                    sy[j] += ry[c] * dx + ry[nc + c] * dy;
                 }
             }
             let fixed_sets = to_stick.is_empty() && to_slip.is_empty();
@@ -760,7 +794,7 @@ impl Stepper {
             }
             for q in to_slip {
                 let c = cidx[q];
-                let (tx, ty) = (pc[2 * c], pc[2 * c + 1]);
+                let (tx, ty) = (pc[c], pc[nc + c]);
                 let m = (tx * tx + ty * ty).sqrt();
                 self.stick_remove(q);
                 slip[q] = true;
@@ -768,6 +802,7 @@ impl Stepper {
                 self.dir_y[q] = ty / m;
             }
         }
+        self.rows = rows;
         self.tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by)
     }
 

@@ -221,6 +221,12 @@ class TransientStepper:
     def stats(self) -> dict[str, int]:
         """steps, normal_passes, tangential_passes, factor_updates, refactorisations,
         normal_fallbacks, tangential_fallbacks."""
+    @property
+    def last_times_s(self) -> tuple[float, float]:
+        """Wall times (s) of the last step's normal and tangential problems."""
+    @property
+    def total_times_s(self) -> tuple[float, float]:
+        """Total wall times (s) in the normal and tangential problems."""
 
 def archard_wear(
     pressure: npt.NDArray[np.float64],

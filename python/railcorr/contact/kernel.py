@@ -769,7 +769,6 @@ class TransientRolling:
         of force and approach — raising ConfigError naming them); the parameters fixed for the
         run (μ, tol, max_iter) were validated once in the constructor.
         """
-        t0 = time.perf_counter()
         ns, ts = self._stepper.step(
             np.ascontiguousarray(h, dtype=float),
             approach_m=approach_m,
@@ -782,11 +781,11 @@ class TransientRolling:
             max_iter=self.max_iter,
             want_gap=self.compute_gap,
         )
-        elapsed = time.perf_counter() - t0
-        normal = _normal_from_core(self.mesh, ns, elapsed)
+        t_normal, t_tang = self._stepper.last_times_s
+        normal = _normal_from_core(self.mesh, ns, t_normal)
         if normal.touches_boundary:
             raise PotentialAreaError(self.mesh.area)
-        tang = _tangential_from_core(ts, elapsed)
+        tang = _tangential_from_core(ts, t_tang)
         self._normal, self._tangential = normal, tang
         self._step += 1
         return RollingStep(self._step, self.distance_m, normal, tang)
