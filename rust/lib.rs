@@ -13,6 +13,7 @@ pub mod influence;
 pub mod mesh;
 pub mod normal;
 pub mod tangential;
+pub mod track;
 pub mod wear;
 
 #[cfg(test)]
@@ -20,6 +21,8 @@ mod validation;
 
 #[cfg(feature = "python")]
 mod python;
+#[cfg(feature = "python")]
+mod python_track;
 
 pub use error::{KernelError, Result};
 pub use normal::{solve_normal, NormalLoad, NormalResult};

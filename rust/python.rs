@@ -489,5 +489,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NormalSolution>()?;
     m.add_class::<TangentialSolution>()?;
     m.add_function(wrap_pyfunction!(archard_wear, m)?)?;
+    crate::python_track::register(m)?;
     Ok(())
 }

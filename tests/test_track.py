@@ -39,6 +39,12 @@ def track_5k() -> CyclicTrack:
     return CyclicTrack(TrackParameters(rail_mode_cutoff_Hz=5000.0))
 
 
+@pytest.fixture(scope="module")
+def track_modal() -> CyclicTrack:
+    """The paper's pure modal rail (``rail_static_correction = false``)."""
+    return CyclicTrack(TrackParameters(rail_static_correction=False))
+
+
 @functools.lru_cache(maxsize=16)
 def _track(p: TrackParameters) -> CyclicTrack:
     """Built models shared between tests (a 10 kHz model takes ~1 s to set up)."""
@@ -126,7 +132,8 @@ def test_defaults_are_table_1() -> None:
 
 def test_example_toml_reads_and_roundtrips() -> None:
     p = TrackParameters.from_toml(EXAMPLE)
-    assert p == TrackParameters()  # the example is the paper's case
+    assert p == TrackParameters()  # the example is railcorr's default (Table 1, corrected)
+    assert p.rail_static_correction is True
     assert TrackParameters.from_dict(p.to_dict()) == p
 
 
@@ -293,36 +300,64 @@ def _modal_static(tr: CyclicTrack, x: float, load: str) -> np.ndarray:
     return tr.static_state([1.0], [x], [0])
 
 
-@pytest.mark.parametrize("sleeper_model", ["rigid", "half"])
-@pytest.mark.parametrize("load", ["symmetric", "single"])
-def test_static_deflection_vs_direct_stiffness(sleeper_model: str, load: str) -> None:
-    """Modal statics against the exact-element DSM model, mid-span (x = 0) and above a sleeper.
-
-    Modal truncation leaves out the high-wavenumber (shear-dominated) compliance under the load,
-    which converges slowly (~1/j_max). The issue's 2 % holds from a 5 kHz cut-off on; at the
-    paper's 2.5 kHz it holds above a sleeper (-0.94 %) but mid-span is -5.5 % (documented).
-    """
-    p = TrackParameters(sleeper_model=sleeper_model)
+def _static_errors(
+    p: TrackParameters, load: str, cutoffs: tuple[float, ...]
+) -> dict[tuple[float, str], float]:
+    """Relative error of the modal static deflection of the loaded rail against the DSM, at
+    mid-span (x = 0) and above a sleeper, per cut-off; the other rail is checked on the way."""
     sub = 2
     errors = {}
     refs = {}
     for name, node in (("mid", 0), ("sleeper", sub)):
         loads = [(0, node, 1.0)] + ([(1, node, 1.0)] if load == "symmetric" else [])
         refs[name] = _dsm_static(p, loads, sub)
-    for cutoff in (2500.0, 5000.0, 10000.0):
+    forces = [1.0, 1.0] if load == "symmetric" else [1.0, 0.0]
+    for cutoff in cutoffs:
         tr = _track(replace(p, rail_mode_cutoff_Hz=cutoff))
         for name, node in (("mid", 0), ("sleeper", sub)):
             w_ref, _, l = refs[name]
             y = _modal_static(tr, node * l, load)
-            w = tr.rail_kinematics(y, [node * l, node * l], [0, 1]).w_m
+            w = tr.rail_kinematics(y, [node * l, node * l], [0, 1], forces_N=forces).w_m
             errors[(cutoff, name)] = w[0] / w_ref[0, node] - 1.0
             # the other rail (loaded too, or not) agrees no worse than the loaded one
             err1 = abs(w[1] - w_ref[1, node])
             assert err1 <= abs(w[0] - w_ref[0, node]) + 1e-3 * w_ref[0, node]
+    return errors
+
+
+@pytest.mark.parametrize("sleeper_model", ["rigid", "half"])
+@pytest.mark.parametrize("load", ["symmetric", "single"])
+def test_static_deflection_vs_direct_stiffness(sleeper_model: str, load: str) -> None:
+    """The issue's check on the default model (2.5 kHz, static correction on): the deflection
+    at mid-span and above a sleeper within 2 % of the exact-element DSM model.
+
+    Measured: |error| ≤ 1e-11 at both points (the correction makes statics exact; the pure
+    modal rail of the paper is −5.5 % / −0.94 %, next test).
+    """
+    p = TrackParameters(sleeper_model=sleeper_model)
+    assert p.rail_static_correction and p.rail_mode_cutoff_Hz == 2500.0  # the defaults
+    errors = _static_errors(p, load, (2500.0,))
+    assert abs(errors[(2500.0, "mid")]) < 0.02
+    assert abs(errors[(2500.0, "sleeper")]) < 0.02
+    assert max(abs(e) for e in errors.values()) < 1e-8  # in fact exact
+
+
+@pytest.mark.parametrize("sleeper_model", ["rigid", "half"])
+@pytest.mark.parametrize("load", ["symmetric", "single"])
+def test_static_deflection_pure_modal_truncation(sleeper_model: str, load: str) -> None:
+    """The paper's pure modal rail (``rail_static_correction = false``) against the DSM.
+
+    Modal truncation leaves out the high-wavenumber (shear-dominated) compliance under the load,
+    which converges slowly (~1/j_max). The 2 % holds from a 5 kHz cut-off on; at the paper's
+    2.5 kHz it holds above a sleeper (−0.94 %) but mid-span is −5.5 % (documented; the reason
+    for the static correction being the default).
+    """
+    p = TrackParameters(sleeper_model=sleeper_model, rail_static_correction=False)
+    errors = _static_errors(p, load, (2500.0, 5000.0, 10000.0))
     assert abs(errors[(5000.0, "mid")]) < 0.02
     assert abs(errors[(5000.0, "sleeper")]) < 0.02
     assert abs(errors[(2500.0, "sleeper")]) < 0.02
-    assert -0.06 < errors[(2500.0, "mid")] < 0.0
+    assert -0.06 < errors[(2500.0, "mid")] < -0.05  # −5.5 %
     for name in ("mid", "sleeper"):  # monotone convergence from below (modal truncation is stiff)
         e = [errors[(c, name)] for c in (2500.0, 5000.0, 10000.0)]
         assert e[0] < e[1] < e[2] < 0.0
@@ -337,7 +372,8 @@ def test_static_sign_convention_rotation_and_equilibrium(track_5k: CyclicTrack) 
         < 1e-6 * np.abs(tr.rhs(tr.initial_state(), [F], [0.0], [0])).max()
     )
     x = np.array([0.0, 0.3, 0.45, 0.9, 1.5])
-    kin = tr.rail_kinematics(y, x, np.zeros(x.size, dtype=int))
+    on_x = np.array([F, 0.0, 0.0, 0.0, 0.0])  # the forces acting at these points
+    kin = tr.rail_kinematics(y, x, np.zeros(x.size, dtype=int), forces_N=on_x)
     assert (kin.w_m[:3] > 0).all()  # down + under a downward force
     assert kin.w_m[0] > kin.w_m[1] > kin.w_m[2]
     # ψ ≈ ∂w/∂x: negative on the far side of the load; compare with the DSM rotations
@@ -354,8 +390,14 @@ def test_static_sign_convention_rotation_and_equilibrium(track_5k: CyclicTrack) 
 
 
 # --------------------------------------------------------------------------------- receptances
-def test_receptance_equals_assembled_frequency_response(track: CyclicTrack) -> None:
-    """The condensed (railpad-force) solution equals (K − ω²M + iωC)⁻¹ f of the same model."""
+def test_receptance_equals_assembled_frequency_response(track_modal: CyclicTrack) -> None:
+    """The condensed (railpad-force) solution equals (K − ω²M + iωC)⁻¹ f of the same model.
+
+    Pure modal rail here (w = φᵀd); the default, corrected model, whose w also depends on the
+    forces and pad forces, is checked the same way in test_track_correction.py
+    (test_corrected_model_consistency).
+    """
+    track = track_modal
     f = np.array([35.0, 268.0, 1069.0, 2200.0])
     xo = np.array([0.0, 0.3, 17.1])
     xf = np.array([0.0, 1.77])
@@ -384,13 +426,33 @@ def test_receptance_equals_assembled_frequency_response(track: CyclicTrack) -> N
                     )
 
 
-def test_receptance_reciprocity_and_models(track: CyclicTrack) -> None:
+def test_receptance_reciprocity_and_models(track: CyclicTrack, track_modal: CyclicTrack) -> None:
+    """Maxwell–Betti reciprocity, and the rigid vs half sleeper models.
+
+    Reciprocity is exact (1e-9) for the pure modal rail, and for the corrected (default) rail
+    with undamped pads. With pad damping the corrected model is reciprocal only approximately:
+    its pad damper acts on the modal compression rate, not on the rate of the forces'
+    quasi-static deflection R_sc F (docs/track.md), so the force enters with k_p and the
+    response with k_p + iωc_p. Measured, max |H_ab − H_ba| / max |H_ab|: 0.34 % for these
+    points (20–2000 Hz), 2.0 % between mid-span and the next sleeper (20–1500 Hz; 4.5 % at
+    the worst frequency relative to |H| there); exact between symmetric points.
+    """
     f = np.linspace(20.0, 2000.0, 50)
     a, b = 0.1, 2.83
+    undamped_pads = _track(TrackParameters(railpad_damping_Ns_m=0.0))
     for load in ("symmetric", "single"):
+        for tr in (track_modal, undamped_pads):
+            h_ab = tr.receptance(f, [a], [b], load=load)[:, 0, 0]
+            h_ba = tr.receptance(f, [b], [a], load=load)[:, 0, 0]
+            # Maxwell–Betti (round-off of the near-singular rigid rail mode: ~1e-9 of max |H|)
+            np.testing.assert_allclose(h_ab, h_ba, rtol=1e-9, atol=1e-8 * np.abs(h_ab).max())
         h_ab = track.receptance(f, [a], [b], load=load)[:, 0, 0]
         h_ba = track.receptance(f, [b], [a], load=load)[:, 0, 0]
-        np.testing.assert_allclose(h_ab, h_ba, rtol=1e-9)  # Maxwell–Betti
+        assert np.abs(h_ab - h_ba).max() < 0.01 * np.abs(h_ab).max()
+    fb = np.linspace(20.0, 1500.0, 100)
+    h_ab = track.receptance(fb, [0.0], [0.3])[:, 0, 0]
+    h_ba = track.receptance(fb, [0.3], [0.0])[:, 0, 0]
+    assert np.abs(h_ab - h_ba).max() < 0.03 * np.abs(h_ab).max()
     # In phase, a rigid sleeper gives each seat m/2, exactly the half-sleeper model.
     half = CyclicTrack(TrackParameters(sleeper_model="half"))
     h_r = track.point_receptance(f, [0.0, 0.3])
@@ -434,22 +496,30 @@ def test_low_frequency_limit_is_static_compliance(track: CyclicTrack) -> None:
         assert re_err[0] / re_err[1] == pytest.approx(100.0, rel=0.05)
 
 
-def test_cutoff_convergence_band(track: CyclicTrack, track_5k: CyclicTrack) -> None:
+@pytest.mark.parametrize(
+    ("correction", "mid_max", "mid_median", "sleeper_band"),
+    [(True, 0.06, 0.02, 0.02), (False, 0.15, 0.07, 0.06)],
+)
+def test_cutoff_convergence_band(
+    correction: bool, mid_max: float, mid_median: float, sleeper_band: float
+) -> None:
     """2.5 vs 5 kHz modes in 20–1500 Hz: bounded, and shrinking with the cut-off (10 kHz).
 
-    Measured (docs/track.md): mid-span max |ΔH|/|H| 13 % (at 1.5 kHz), median 5 %; above a
-    sleeper the relative error peaks at the 1.14 kHz antiresonance, so it is bounded against the
-    band maximum |H| (4.6 %).
+    Measured (docs/track.md), default (corrected) / pure modal: mid-span max |ΔH|/|H| 4.1 % /
+    13 % (at 1.5 kHz), median 1.2 % / 5.4 %; above a sleeper the relative error peaks at the
+    1.14 kHz antiresonance, so it is bounded against the band maximum |H|: 1.1 % / 4.6 %.
     """
     f = np.linspace(20.0, 1500.0, 149)
-    t10 = _track(TrackParameters(rail_mode_cutoff_Hz=10000.0))
-    h25 = track.point_receptance(f, [0.0, 0.3])
-    h5 = track_5k.point_receptance(f, [0.0, 0.3])
-    h10 = t10.point_receptance(f, [0.0, 0.3])
+    h25, h5, h10 = (
+        _track(
+            TrackParameters(rail_mode_cutoff_Hz=c, rail_static_correction=correction)
+        ).point_receptance(f, [0.0, 0.3])
+        for c in (2500.0, 5000.0, 10000.0)
+    )
     rel_mid = np.abs(h25[:, 0] - h5[:, 0]) / np.abs(h5[:, 0])
-    assert rel_mid.max() < 0.15 and np.median(rel_mid) < 0.07
+    assert rel_mid.max() < mid_max and np.median(rel_mid) < mid_median
     band_sl = np.abs(h25[:, 1] - h5[:, 1]).max() / np.abs(h5[:, 1]).max()
-    assert band_sl < 0.06
+    assert band_sl < sleeper_band
     # against the 10 kHz model, 5 kHz is closer than 2.5 kHz (convergence)
     for c in range(2):
         e25 = np.abs(h25[:, c] - h10[:, c]).max()
@@ -458,7 +528,10 @@ def test_cutoff_convergence_band(track: CyclicTrack, track_5k: CyclicTrack) -> N
 
 
 # --------------------------------------------------------------------------------- time domain
-def test_rhs_matches_assembled_matrices(track: CyclicTrack) -> None:
+@pytest.mark.parametrize("correction", [True, False])
+def test_rhs_matches_assembled_matrices(correction: bool) -> None:
+    """The (compiled) rhs equals M⁻¹(f − Kd − Cḋ) of the assembled model, both rail models."""
+    track = _track(TrackParameters(rail_static_correction=correction))
     rng = np.random.default_rng(1)
     n = track.layout.n_dof
     y = rng.standard_normal(track.layout.size) * 1e-5
@@ -473,8 +546,14 @@ def test_rhs_matches_assembled_matrices(track: CyclicTrack) -> None:
     np.testing.assert_array_equal(track.rhs(y, F, x, r, validate=False), a)
 
 
-def test_power_balance(track: CyclicTrack) -> None:
-    """dE/dt = Σ F ẇ(x_c) − dissipation, evaluated exactly through the rhs."""
+def test_power_balance(track_modal: CyclicTrack) -> None:
+    """dE/dt = Σ F ẇ(x_c) − dissipation, evaluated exactly through the rhs (pure modal rail).
+
+    With the static correction the forces also work on the pads through R_sc F (the
+    generalised force's extra term), so the input power is not Σ F ẇ_modal; the corrected rhs
+    is checked against the assembled M, C, K (test_rhs_matches_assembled_matrices).
+    """
+    track = track_modal
     rng = np.random.default_rng(2)
     n = track.layout.n_dof
     y = rng.standard_normal(track.layout.size) * 1e-5
@@ -526,7 +605,13 @@ def test_harmonic_force_matches_receptance(
     t = np.linspace(0.0, t_end, 1501)
     ts, Y = tr_sim = track.simulate(track.initial_state(), t, forcing, rtol=1e-8)
     del tr_sim
-    wc = np.array([track.rail_kinematics(y, [x0], [0], validate=False).w_m[0] for y in Y])
+    # w needs the forces acting at the points with the static correction (the default)
+    wc = np.array(
+        [
+            track.rail_kinematics(y, pos, rails, forces_N=forcing(tt)[0], validate=False).w_m[0]
+            for y, tt in zip(Y, ts, strict=True)
+        ]
+    )
     sel = ts >= t_end - 4.0 / f0
     A = np.stack([np.sin(w * ts[sel]), np.cos(w * ts[sel])], axis=1)
     c = np.linalg.lstsq(A, wc[sel], rcond=None)[0]
@@ -556,10 +641,15 @@ def test_moving_load_quasi_static_and_sleeper_passing() -> None:
     t = np.linspace(0.0, n_bays * d / V, n_bays * 60 + 1)
     ts, Y = tr.simulate(y0, t, moving, rtol=1e-7)
     xc = (x0 + V * ts) % L
-    w = np.array([tr.rail_kinematics(y, [x], [0]).w_m[0] for y, x in zip(Y, xc, strict=True)])
+    w = np.array(
+        [tr.rail_kinematics(y, [x], [0], forces_N=[F]).w_m[0] for y, x in zip(Y, xc, strict=True)]
+    )
     # quasi-static reference: static deflection under the load at each position
     w_qs = np.array(
-        [tr.rail_kinematics(tr.static_state([F], [x], [0]), [x], [0]).w_m[0] for x in xc]
+        [
+            tr.rail_kinematics(tr.static_state([F], [x], [0]), [x], [0], forces_N=[F]).w_m[0]
+            for x in xc
+        ]
     )
     late = ts > d / V  # skip the start-up bay
     assert np.abs(w[late] - w_qs[late]).max() < 0.01 * w_qs.mean()
@@ -583,10 +673,10 @@ def test_state_layout_and_rail_selection() -> None:
     y = half.static_state([50e3], [2.0], [1])
     assert np.abs(lay.rail_q(y)[0]).max() == 0.0 and np.abs(lay.rail_q(y)[1]).max() > 0.0
     assert np.abs(lay.sleeper_u(y)[0]).max() == 0.0 and lay.sleeper_u(y)[1].sum() > 0.0
-    kin = half.rail_kinematics(y, [2.0, 2.0], [0, 1])
+    kin = half.rail_kinematics(y, [2.0, 2.0], [0, 1], forces_N=[0.0, 50e3])
     assert kin.w_m[0] == 0.0 and kin.w_m[1] > 0.0
     # a boolean rail selector is an index, not a mask (both calls read rails 0 and 1)
-    kin_bool = half.rail_kinematics(y, [2.0, 2.0], np.array([False, True]))
+    kin_bool = half.rail_kinematics(y, [2.0, 2.0], np.array([False, True]), forces_N=[0.0, 50e3])
     np.testing.assert_array_equal(kin_bool.w_m, kin.w_m)
     # rigid sleeper, equal loads on both rails: pure bounce, no roll
     rigid = _track(TrackParameters())

@@ -1,4 +1,4 @@
-"""The rail's static correction (``rail_static_correction``) and an independent FE reference.
+"""The rail's static correction (``rail_static_correction``, the default) and an FE reference.
 
 The reference for receptances is a finite-element model written here, independent of the modal
 code: each rail a ring of linear Timoshenko elements (one-point shear integration, consistent
@@ -181,9 +181,12 @@ def test_corrected_model_consistency() -> None:
             np.testing.assert_allclose(H[i], ref, rtol=1e-8, atol=1e-8 * np.abs(ref).max())
 
 
-@pytest.mark.slow  # ~8 s: two time integrations; the uncorrected versions run by default
-def test_corrected_harmonic_response_and_energy() -> None:
-    tr = _track(TrackParameters(rail_static_correction=True))
+@pytest.mark.slow  # ~5 s: two time integrations; the default (corrected) versions run by default
+@pytest.mark.parametrize("correction", [False, True])
+def test_harmonic_response_and_energy_both_rails(correction: bool) -> None:
+    """700 Hz single-rail force at mid-span vs the receptance, and energy conservation, for the
+    paper's pure modal rail and for the (default) corrected one."""
+    tr = _track(TrackParameters(rail_static_correction=correction))
     f0, x0, F0 = 700.0, 0.0, 1e3
     w = 2 * math.pi * f0
     t = np.linspace(0.0, 0.15, 1501)
@@ -210,7 +213,7 @@ def test_corrected_harmonic_response_and_energy() -> None:
         railpad_damping_Ns_m=0.0,
         ballast_damping_Ns_m=0.0,
         rail_damping_ratio=0.0,
-        rail_static_correction=True,
+        rail_static_correction=correction,
     )
     tr2 = CyclicTrack(p)
     y0 = tr2.static_state([80e3], [0.2], [0])

@@ -192,3 +192,71 @@ def archard_wear(
     hardness_Pa: float,
 ) -> npt.NDArray[np.float64]:
     """Eq 18: dz_I = (k_w / H) p_I |S_I|, m per node for the step."""
+
+class TrackOperator:
+    """Compiled time-domain operator of the cyclic track (``rust/track.rs``, docs/track.md).
+
+    Built by ``railcorr.track.CyclicTrack`` from its set-up arrays; not meant to be built by
+    hand. Modes: w_n(x) = W_n cos(k_j x - phi_n), psi_n(x) = Psi_n sin(k_j x - phi_n),
+    k_j = 2 pi j / L, phi_n in {0, pi/2}. State y = [d, d_dot], d = [q0 (n_modes), q1 (n_modes),
+    u0 (n_sleepers), u1 (n_sleepers)] (rail modal coordinates, rail-seat displacements, m,
+    down +). With the static correction (pad_a, r_grid, r_table all given) the pad forces are
+    P = [k_p(e + R_sc F) + c_p e_dot] A, R linearly interpolated in the table over dx mod L.
+    Invalid arguments raise ``railcorr.errors.ConfigError`` naming the argument.
+    """
+
+    n_modes: int
+    n_sleepers: int
+    state_size: int
+    length_m: float
+    static_correction: bool
+
+    def __init__(
+        self,
+        *,
+        length_m: float,
+        phi_seat: npt.NDArray[np.float64],
+        harmonic: npt.NDArray[np.int64],
+        phase_rad: npt.NDArray[np.float64],
+        w_amp: npt.NDArray[np.float64],
+        psi_amp: npt.NDArray[np.float64],
+        omega2: npt.NDArray[np.float64],
+        two_xi_omega: npt.NDArray[np.float64],
+        sleeper_x_m: npt.NDArray[np.float64],
+        inv_seat_mass: npt.NDArray[np.float64],
+        railpad_stiffness_N_m: float,
+        railpad_damping_Ns_m: float,
+        ballast_stiffness_N_m: float,
+        ballast_damping_Ns_m: float,
+        pad_a: npt.NDArray[np.float64] | None = None,
+        r_grid: npt.NDArray[np.float64] | None = None,
+        r_table: npt.NDArray[np.float64] | None = None,
+    ) -> None:
+        """phi_seat: (n_sleepers, n_modes) w_n at the seats; harmonic: j per mode; omega2:
+        omega_n^2 (rad^2/s^2); two_xi_omega: 2 xi_n omega_n (1/s); inv_seat_mass: (2, 2) inverse
+        seat mass matrix (1/kg); pad_a: (n_sleepers, n_sleepers) (I + k_p R_ss)^-1; r_grid,
+        r_table: R (m/N) tabulated on [0, L] (m)."""
+    def rhs(
+        self,
+        y: npt.NDArray[np.float64],
+        forces_N: npt.NDArray[np.float64],
+        positions_m: npt.NDArray[np.float64],
+        rails: npt.NDArray[np.int64],
+        out: npt.NDArray[np.float64] | None = None,
+    ) -> npt.NDArray[np.float64]:
+        """dy/dt (state_size,) under point forces (N, down +) at positions_m (in [0, L)) on
+        rails (0/1); written into ``out`` (returned) if given. All arrays contiguous, 1-D."""
+    def rail_kinematics(
+        self,
+        y: npt.NDArray[np.float64],
+        positions_m: npt.NDArray[np.float64],
+        rails: npt.NDArray[np.int64],
+        forces_N: npt.NDArray[np.float64] | None = None,
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+    ]:
+        """(w m, w_dot m/s, psi rad, psi_dot rad/s) at the points; forces_N: the forces acting
+        at these points (used by the static correction only; None = none)."""

@@ -31,6 +31,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from railcorr import _core
 from railcorr.errors import ConfigError, ConvergenceError
 from railcorr.track.modes import CyclicRailModes, pinned_pinned_frequency_Hz
 from railcorr.track.parameters import TrackParameters
@@ -112,12 +113,29 @@ def _as_points(
     return arr
 
 
+def _plain_arrays(f: object, x: object, r: object) -> bool:
+    """1-D float64 forces and positions and 1-D integer rails: nothing to convert, and the
+    compiled operator checks lengths, ranges, finiteness and rail numbers itself."""
+    return (
+        isinstance(f, np.ndarray)
+        and isinstance(x, np.ndarray)
+        and isinstance(r, np.ndarray)
+        and f.dtype == np.float64
+        and x.dtype == np.float64
+        and r.dtype.kind in "iu"
+        and f.ndim == 1
+        and x.ndim == 1
+        and r.ndim == 1
+    )
+
+
 class CyclicTrack:
     """The cyclic track model built once from :class:`TrackParameters`.
 
     Set-up derives everything the time loop needs (modal values at the sleeper seats, modal
     frequencies and damping, sleeper inertias, the assembled M, C, K for static solutions and
-    energy); a right-hand-side evaluation is then a few small matrix products.
+    energy); a right-hand-side evaluation is then a few small matrix products, done by the
+    compiled operator ``railcorr._core.TrackOperator`` (rust/track.rs) built from those arrays.
     """
 
     def __init__(self, params: TrackParameters | None = None) -> None:
@@ -156,6 +174,41 @@ class CyclicTrack:
         if self.static_correction:
             self._setup_static_correction()
         self._assemble()
+        self._operator = self._build_operator()
+
+    def _build_operator(self) -> _core.TrackOperator:
+        """The compiled rhs / rail kinematics (rust/track.rs) from the set-up arrays.
+
+        The same arrays as :meth:`rhs_reference` uses; the harmonic index j (k_n = 2πj/L) is
+        passed instead of k_n so that the compiled code gets cos/sin(k_n x) of all modes from
+        one sin/cos per point by rotation.
+        """
+        p = self.params
+        corr: dict[str, FloatArray] = {}
+        if self.static_correction:
+            corr = {
+                "pad_a": np.ascontiguousarray(self._pad_a),
+                "r_grid": self._r_grid,
+                "r_table": np.ascontiguousarray(self._r_table, dtype=float),
+            }
+        md = self.modes
+        return _core.TrackOperator(
+            length_m=self.length_m,
+            phi_seat=np.ascontiguousarray(self.phi_seat),
+            harmonic=np.ascontiguousarray(md.j, dtype=np.int64),
+            phase_rad=np.ascontiguousarray(md.phase_rad),
+            w_amp=np.ascontiguousarray(md.W),
+            psi_amp=np.ascontiguousarray(md.Psi),
+            omega2=np.ascontiguousarray(self._omega2),
+            two_xi_omega=np.ascontiguousarray(self._two_xi_omega),
+            sleeper_x_m=np.ascontiguousarray(self.sleeper_x_m),
+            inv_seat_mass=np.ascontiguousarray(self._inv_seat_mass),
+            railpad_stiffness_N_m=p.railpad_stiffness_N_m,
+            railpad_damping_Ns_m=p.railpad_damping_Ns_m,
+            ballast_stiffness_N_m=p.ballast_stiffness_N_m,
+            ballast_damping_Ns_m=p.ballast_damping_Ns_m,
+            **corr,
+        )
 
     def _setup_static_correction(self) -> None:
         """Residual flexibility R of the truncated modes (quasi-static, see ``residual_m_N``).
@@ -277,15 +330,51 @@ class CyclicTrack:
         rails: ArrayLike,
         *,
         validate: bool = True,
+        out: FloatArray | None = None,
     ) -> FloatArray:
         """dy/dt of the track under vertical point forces (down +) at ``positions_m`` on ``rails``.
 
         Rails: eq (1) per mode with the modal force f_n = Σ_c F_c w_n(x_c) − Σ_s P_s w_n(x_s);
-        railpad force P_s = k_p(w(x_s) − u_s) + c_p(ẇ(x_s) − u̇_s) per rail seat; sleepers, in
+        railpad force P_s = k_p(w(x_s) − u_s) + c_p(ẇ(x_s) − u̇_s) per rail seat (with the
+        static correction P = [k_p(e + R_sc F) + c_p ė] A, see docs/track.md); sleepers, in
         seat coordinates u: M_seat ü = P − k_b u − c_b u̇ (2×2 per sleeper). Units: N, m; y as in
-        the module docstring. ``validate=False`` skips the input checks (state length, positions in
-        [0, L), finite forces, rails 0/1) for a caller that made them.
+        the module docstring. Evaluated by the compiled operator (rust/track.rs), equal to
+        :meth:`rhs_reference` (numpy) to round-off.
+
+        Input checks: the compiled code checks every length, positions in [0, L), finite
+        forces and rails 0/1 (``ConfigError`` naming the field); ``validate=True`` adds the
+        state's shape and converts (and checks, in Python) anything that is not already 1-D
+        float64 (int for ``rails``) arrays; ``validate=False`` only converts with np.asarray.
+        ``out``: a float64 array of the state's length to write into (no allocation per step).
+        y itself is not checked for finiteness (NaN propagates).
         """
+        if validate:
+            if np.shape(y) != (self.layout.size,):
+                raise ConfigError("y", f"expected shape ({self.layout.size},), got {np.shape(y)}")
+            if _plain_arrays(forces_N, positions_m, rails):
+                # 1-D float64/int arrays: the compiled code makes every remaining check
+                f = np.asarray(forces_N, dtype=float)
+                x = np.asarray(positions_m, dtype=float)
+                r = np.asarray(rails, dtype=np.int64)
+            else:
+                f, x, r = self._check_loads(forces_N, positions_m, rails)
+        else:
+            f = np.asarray(forces_N, dtype=float)
+            x = np.asarray(positions_m, dtype=float)
+            r = np.asarray(rails, dtype=np.int64)
+        yc = np.ascontiguousarray(y, dtype=float)
+        return self._operator.rhs(yc, f, x, r, out)
+
+    def rhs_reference(
+        self,
+        y: FloatArray,
+        forces_N: ArrayLike,
+        positions_m: ArrayLike,
+        rails: ArrayLike,
+        *,
+        validate: bool = True,
+    ) -> FloatArray:
+        """The numpy implementation of :meth:`rhs` (same equations; tests and benchmarks)."""
         if validate:
             if np.shape(y) != (self.layout.size,):
                 raise ConfigError("y", f"expected shape ({self.layout.size},), got {np.shape(y)}")
@@ -346,10 +435,43 @@ class CyclicTrack:
     ) -> RailKinematics:
         """Deflection, its rate, section rotation and its rate of ``rails`` at ``positions_m``.
 
-        ``forces_N`` (the point forces acting at these same points, N, down +) matters only with
-        ``rail_static_correction``: w then adds the truncated modes' quasi-static deflection,
-        Σ_c′ R(x_c − x_c′)F_c′ (same rail) − Σ_s R(x_c − x_s)P_s; ẇ, ψ, ψ̇ stay modal.
+        ``forces_N`` (the point forces acting at these same points, N, down +; None = no
+        forces there) matters only with ``rail_static_correction`` (the default): w then adds
+        the truncated modes' quasi-static deflection, Σ_c′ R(x_c − x_c′)F_c′ (same rail) −
+        Σ_s R(x_c − x_s)P_s; ẇ, ψ, ψ̇ stay modal. Evaluated by the compiled operator, equal to
+        :meth:`rail_kinematics_reference` (numpy) to round-off; ``validate=False`` as in
+        :meth:`rhs` (the compiled code still checks positions, rails and forces).
         """
+        if validate:
+            x = _as_points("positions_m", positions_m, self.length_m)
+            r = np.atleast_1d(np.asarray(rails))
+            if r.shape != x.shape or not ((r == 0) | (r == 1)).all():
+                raise ConfigError("rails", f"one entry 0 or 1 per position, got {r.tolist()!r}")
+            f = None
+            if forces_N is not None:
+                f = np.atleast_1d(np.asarray(forces_N, dtype=float))
+                if f.shape != x.shape or not np.isfinite(f).all():
+                    raise ConfigError("forces_N", f"one finite force per position, got {f!r}")
+        else:
+            x = np.asarray(positions_m, dtype=float)
+            r = np.asarray(rails)
+            f = None if forces_N is None else np.asarray(forces_N, dtype=float)
+        # An integer index, never a boolean mask (rails=[False, True] must read rails 0 and 1).
+        w, wd, psi, psid = self._operator.rail_kinematics(
+            np.ascontiguousarray(y, dtype=float), x, r.astype(np.int64), f
+        )
+        return RailKinematics(w_m=w, w_dot_m_s=wd, psi_rad=psi, psi_dot_rad_s=psid)
+
+    def rail_kinematics_reference(
+        self,
+        y: FloatArray,
+        positions_m: ArrayLike,
+        rails: ArrayLike,
+        *,
+        forces_N: ArrayLike | None = None,
+        validate: bool = True,
+    ) -> RailKinematics:
+        """The numpy implementation of :meth:`rail_kinematics` (tests and benchmarks)."""
         if validate:
             x = _as_points("positions_m", positions_m, self.length_m)
             r = np.atleast_1d(np.asarray(rails))

@@ -94,9 +94,11 @@ class TrackParameters:
     with one vertical DOF.
 
     ``rail_seat_distance_m`` (default 1.5 m, standard gauge 1.435 m plus a rail head width) and
-    ``rail_static_correction`` (default false: the paper's pure modal rail; true adds the
-    quasi-static response of the modes above the cut-off, see docs/track.md) are the keys beyond
-    those of the issue.
+    ``rail_static_correction`` are the keys beyond those of the issue. The static correction
+    (default **true**) keeps the modes above the cut-off as a quasi-static response, which makes
+    the static deflection exact and the 20–1500 Hz receptance within 4.4 % of an FE reference at
+    the paper's 2.5 kHz cut-off (pure modal: −5.5 % static at mid-span, 39 %); false is the
+    paper's pure modal rail (see docs/track.md).
     """
 
     n_bays: int = 60
@@ -111,7 +113,7 @@ class TrackParameters:
     ballast_damping_Ns_m: float = 200e3
     rail_mode_cutoff_Hz: float = 2500.0
     rail_damping_ratio: float = 0.01
-    rail_static_correction: bool = False
+    rail_static_correction: bool = True
     rail: RailParameters = field(default_factory=RailParameters)
 
     def __post_init__(self) -> None:
