@@ -15,6 +15,7 @@ pub mod mesh;
 pub mod normal;
 pub mod stepper;
 pub mod tangential;
+pub mod track;
 pub mod wear;
 
 #[cfg(test)]
@@ -22,6 +23,8 @@ mod validation;
 
 #[cfg(feature = "python")]
 mod python;
+#[cfg(feature = "python")]
+mod python_track;
 
 pub use error::{KernelError, Result};
 pub use normal::{solve_normal, NormalLoad, NormalResult};
