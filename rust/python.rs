@@ -13,7 +13,8 @@ use crate::{
     normal, tangential, Kernel, NormalLoad, NormalResult, Rolling, Stepper, TangentialResult,
 };
 
-fn to_pyerr(py: Python<'_>, e: KernelError) -> PyErr {
+/// A kernel error as the Python exception of `railcorr.errors` (ConfigError / ConvergenceError).
+pub(crate) fn to_pyerr(py: Python<'_>, e: KernelError) -> PyErr {
     let module = match py.import("railcorr.errors") {
         Ok(m) => m,
         Err(err) => return err,

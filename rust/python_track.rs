@@ -8,31 +8,8 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUnty
 use pyo3::prelude::*;
 
 use crate::error::KernelError;
+use crate::python::to_pyerr;
 use crate::track::{CorrectionArrays, TrackArrays, TrackOperator as Operator};
-
-fn to_pyerr(py: Python<'_>, e: KernelError) -> PyErr {
-    let module = match py.import("railcorr.errors") {
-        Ok(m) => m,
-        Err(err) => return err,
-    };
-    let inst = match e {
-        KernelError::Config { field, message } => module
-            .getattr("ConfigError")
-            .and_then(|c| c.call1((field, message))),
-        KernelError::Convergence {
-            solver,
-            iterations,
-            residual,
-            tolerance,
-        } => module
-            .getattr("ConvergenceError")
-            .and_then(|c| c.call1((solver, iterations, residual, tolerance))),
-    };
-    match inst {
-        Ok(obj) => PyErr::from_value(obj),
-        Err(err) => err,
-    }
-}
 
 fn contiguous(py: Python<'_>, name: &str) -> PyErr {
     to_pyerr(

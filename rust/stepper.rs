@@ -63,15 +63,13 @@ pub struct StepStats {
 pub struct Stepper {
     n: usize,
     // Normal problem: contact set (factor order), node -> position, factor, z1 = D_CC⁻¹ 1.
-    cset: Vec<usize>,
-    cpos: Vec<usize>,
+    cset: NodeSet,
     nf: Cholesky,
     z1: Vec<f64>,
     z1_ok: bool,
     pressure: Vec<f64>,
     // Tangential problem: stick set (factor order, 2 rows per node: x then y), slip directions.
-    sset: Vec<usize>,
-    spos: Vec<usize>,
+    sset: NodeSet,
     tf: Cholesky,
     dir_x: Vec<f64>,
     dir_y: Vec<f64>,
@@ -104,14 +102,12 @@ impl Stepper {
     fn new_sized(n: usize) -> Self {
         Stepper {
             n,
-            cset: Vec::new(),
-            cpos: vec![NONE; n],
+            cset: NodeSet::new(n),
             nf: Cholesky::new(),
             z1: Vec::new(),
             z1_ok: false,
             pressure: vec![0.0; n],
-            sset: Vec::new(),
-            spos: vec![NONE; n],
+            sset: NodeSet::new(n),
             tf: Cholesky::new(),
             dir_x: vec![0.0; n],
             dir_y: vec![0.0; n],
@@ -172,14 +168,7 @@ impl Stepper {
     // ---------------------------------------------------------------- normal problem
 
     fn rebuild_normal(&mut self, k: &Kernel, contact: &[bool]) {
-        self.cset.clear();
-        self.cpos.iter_mut().for_each(|v| *v = NONE);
-        for (q, &c) in contact.iter().enumerate() {
-            if c {
-                self.cpos[q] = self.cset.len();
-                self.cset.push(q);
-            }
-        }
+        self.cset.fill_from(contact);
         let m = self.cset.len();
         let mut a = vec![0.0; m * m];
         for (r, &qa) in self.cset.iter().enumerate() {
@@ -191,7 +180,6 @@ impl Stepper {
         }
         if !self.nf.factor(&a, m) {
             self.cset.clear();
-            self.cpos.iter_mut().for_each(|v| *v = NONE);
         }
         self.z1_ok = false;
         self.stats.refactorisations += 1;
@@ -210,20 +198,14 @@ impl Stepper {
         if !self.nf.push(&col, k.tables.get(Block::B33, 0, 0)) {
             return false;
         }
-        self.cpos[q] = self.cset.len();
         self.cset.push(q);
         self.stats.factor_updates += 1;
         true
     }
 
     fn normal_remove(&mut self, q: usize) {
-        let a = self.cpos[q];
+        let a = self.cset.remove(q);
         self.nf.remove(a);
-        self.cset.remove(a);
-        self.cpos[q] = NONE;
-        for &b in &self.cset[a..] {
-            self.cpos[b] -= 1;
-        }
         self.stats.factor_updates += 1;
     }
 
@@ -308,7 +290,7 @@ impl Stepper {
                     drop.push(q);
                 }
             }
-            let mask: Vec<bool> = self.cpos.iter().map(|&c| c != NONE).collect();
+            let mask: Vec<bool> = (0..n).map(|q| self.cset.contains(q)).collect();
             let segs = Segments::from_mask(&k.mesh, &mask);
             let tab = &k.tables.data[Block::B33 as usize];
             let mut admit: Vec<(f64, usize)> = Vec::new();
@@ -416,33 +398,20 @@ impl Stepper {
             self.tf.remove(self.tf.len() - 1);
             return false;
         }
-        self.spos[q] = self.sset.len();
         self.sset.push(q);
         self.stats.factor_updates += 1;
         true
     }
 
     fn stick_remove(&mut self, q: usize) {
-        let a = self.spos[q];
+        let a = self.sset.remove(q);
         self.tf.remove(2 * a + 1);
         self.tf.remove(2 * a);
-        self.sset.remove(a);
-        self.spos[q] = NONE;
-        for &b in &self.sset[a..] {
-            self.spos[b] -= 1;
-        }
         self.stats.factor_updates += 1;
     }
 
     fn rebuild_stick(&mut self, k: &Kernel, stick: &[bool]) {
-        self.sset.clear();
-        self.spos.iter_mut().for_each(|v| *v = NONE);
-        for (q, &s) in stick.iter().enumerate() {
-            if s {
-                self.spos[q] = self.sset.len();
-                self.sset.push(q);
-            }
-        }
+        self.sset.fill_from(stick);
         let m = 2 * self.sset.len();
         let mut a = vec![0.0; m * m];
         for (r, &qa) in self.sset.iter().enumerate() {
@@ -463,7 +432,6 @@ impl Stepper {
         }
         if !self.tf.factor(&a, m) {
             self.sset.clear();
-            self.spos.iter_mut().for_each(|v| *v = NONE);
         }
         self.stats.refactorisations += 1;
     }
@@ -550,7 +518,6 @@ impl Stepper {
             );
             let none = vec![false; n];
             self.sset.clear();
-            self.spos.iter_mut().for_each(|v| *v = NONE);
             self.tf.clear();
             self.remember(&contact, &r, &bx, &by, &bx, &by, &none);
             return Ok(r);
@@ -564,7 +531,7 @@ impl Stepper {
         let mut slip = vec![false; n];
         let mut entering = Vec::new();
         for q in 0..n {
-            if !contact[q] || self.spos[q] != NONE {
+            if !contact[q] || self.sset.contains(q) {
                 continue;
             }
             let m = self.tx[q].hypot(self.ty[q]);
@@ -846,6 +813,74 @@ impl Stepper {
         // u = S − b at slip nodes; the GS result's S is zero in stick.
         self.remember(contact, &r, bx, by, &r.sx.clone(), &r.sy.clone(), &slip);
         Ok(r)
+    }
+}
+
+/// An ordered set of nodes (the order of a factor's rows) with each node's position.
+#[derive(Debug, Clone)]
+struct NodeSet {
+    list: Vec<usize>,
+    pos: Vec<usize>,
+}
+
+impl NodeSet {
+    fn new(n: usize) -> Self {
+        NodeSet {
+            list: Vec::new(),
+            pos: vec![NONE; n],
+        }
+    }
+
+    fn clear(&mut self) {
+        for &q in &self.list {
+            self.pos[q] = NONE;
+        }
+        self.list.clear();
+    }
+
+    /// The nodes with `mask[q]`, in node order.
+    fn fill_from(&mut self, mask: &[bool]) {
+        self.clear();
+        for (q, &m) in mask.iter().enumerate() {
+            if m {
+                self.push(q);
+            }
+        }
+    }
+
+    fn contains(&self, q: usize) -> bool {
+        self.pos[q] != NONE
+    }
+
+    fn push(&mut self, q: usize) {
+        self.pos[q] = self.list.len();
+        self.list.push(q);
+    }
+
+    /// Remove node `q`; returns the position it had (the factor row to drop).
+    fn remove(&mut self, q: usize) -> usize {
+        let a = self.pos[q];
+        self.list.remove(a);
+        self.pos[q] = NONE;
+        for &b in &self.list[a..] {
+            self.pos[b] -= 1;
+        }
+        a
+    }
+}
+
+impl<'a> IntoIterator for &'a NodeSet {
+    type Item = &'a usize;
+    type IntoIter = std::slice::Iter<'a, usize>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.list.iter()
+    }
+}
+
+impl std::ops::Deref for NodeSet {
+    type Target = [usize];
+    fn deref(&self) -> &[usize] {
+        &self.list
     }
 }
 
