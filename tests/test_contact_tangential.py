@@ -351,7 +351,8 @@ def test_transient_stepper_equals_the_iterative_solvers() -> None:
     _, mesh, _ = solved(PAPER, 100e3, 5.0)
     base = mesh.undeformed_distance(PAPER)
     x = mesh.x
-    roll = rc.TransientRolling(mesh, friction=0.3, tol=1e-9)
+    roll = rc.TransientRolling(mesh, friction=0.3, tol=1e-9, solver="active-set")
+    assert roll.solver == "active-set"
     prev_n: rc.NormalResult | None = None
     prev_t: rc.TangentialResult | None = None
     kw = {"creepage_x": 0.0015, "creepage_y": 0.0005, "spin_per_m": 0.3}
@@ -377,3 +378,27 @@ def test_transient_stepper_equals_the_iterative_solvers() -> None:
     # without the gap (the simulation's hot path) the result says so instead of a number
     fast = rc.TransientRolling(mesh, friction=0.3, compute_gap=False)
     assert fast.step(base, normal_force_N=100e3, **kw).normal.gap_m is None
+
+
+def test_transient_solver_choice() -> None:
+    """``solver="iterative"`` (PK + projected GS, warm-started) and the active-set stepper give
+    the same steps to the tolerance; "auto" picks by size; a bad name is a named error."""
+    _, mesh, _ = solved(PAPER, 100e3, 4.0)
+    h = mesh.undeformed_distance(PAPER)
+    a = rc.TransientRolling(mesh, friction=0.35, tol=1e-9, solver="active-set")
+    b = rc.TransientRolling(mesh, friction=0.35, tol=1e-9, solver="iterative")
+    for _ in range(12):
+        sa = a.step(h, normal_force_N=100e3, creepage_x=0.002, spin_per_m=0.2)
+        sb = b.step(h, normal_force_N=100e3, creepage_x=0.002, spin_per_m=0.2)
+        assert sa.tangential.force_x_N == pytest.approx(sb.tangential.force_x_N, rel=1e-7)
+        assert sa.tangential.force_y_N == pytest.approx(
+            sb.tangential.force_y_N, rel=1e-6, abs=1e-7 * abs(sb.tangential.force_x_N)
+        )
+    assert b.solver_stats == {} and a.solver_stats["steps"] == 12
+    b.reset()
+    assert b.step_count == 0
+    auto = rc.TransientRolling(mesh, friction=0.35)
+    assert mesh.n_nodes <= rc.ACTIVE_SET_MAX_NODES and auto.solver == "active-set"
+    with pytest.raises(ConfigError) as err:
+        rc.TransientRolling(mesh, friction=0.35, solver="fast")
+    assert err.value.field == "solver"

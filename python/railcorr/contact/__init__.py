@@ -25,6 +25,7 @@ from railcorr.contact.case import (
     run_case,
 )
 from railcorr.contact.kernel import (
+    ACTIVE_SET_MAX_NODES,
     DEFAULT_MARGIN,
     ContactMesh,
     Geometry,
@@ -57,6 +58,7 @@ from railcorr.contact.theory import (
 )
 
 __all__ = [
+    "ACTIVE_SET_MAX_NODES",
     "DEFAULT_MARGIN",
     "CaseResult",
     "ContactCase",

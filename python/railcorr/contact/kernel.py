@@ -689,16 +689,30 @@ class RollingStep:
         return wear_depth(self.normal, self.tangential, wear_coefficient, hardness_Pa)
 
 
+#: Largest potential area (nodes) for which ``TransientRolling(solver="auto")`` uses the
+#: active-set stepper: measured crossover between 1453 nodes (stepper 2.3–3.5× faster) and 6055
+#: (iterative 1.4× faster), docs/benchmarks.md.
+ACTIVE_SET_MAX_NODES = 3000
+
+
 class TransientRolling:
     """Non-steady rolling, one element side l per step (Δx = l, Δt = l/V; paper eqs 8–11).
 
-    Carries the state from one step to the next in the compiled stepper
-    (``_core.TransientStepper``, docs/contact-kernel.md): the tractions of the previous step
-    (u′ of eq 8, moved with the material), and the contact and stick sets with their Cholesky
-    factors, which make each step a few direct solves. The first step starts from rest (zero
+    Carries the state from one step to the next; the first step starts from rest (zero
     tractions). Each step solves the normal problem for the given h and load, then the
-    tangential one. ``compute_gap=False`` skips the gap at every node (one product per step; the
-    results' ``gap_m`` is then None).
+    tangential one with the previous tractions carried by one element (u′ of eq 8). Two solvers,
+    equal to the tolerance (docs/contact-kernel.md):
+
+    * ``"active-set"``: the compiled stepper (``_core.TransientStepper``), which keeps the contact
+      and stick sets with Cholesky factors, so a step is a few direct solves (3.5–5× faster than
+      the iterative one up to ~1500 nodes);
+    * ``"iterative"``: PK conjugate gradients + projected Gauss–Seidel, warm-started from the
+      previous step (O(N) memory; faster beyond ~4000 nodes, where the dense factors outgrow the
+      caches: 1.1 vs 1.5 s per step at 6055 nodes);
+    * ``"auto"`` (default): active-set up to :data:`ACTIVE_SET_MAX_NODES` nodes, else iterative.
+
+    ``compute_gap=False`` (active-set only) skips the gap at every node (one product per step;
+    the results' ``gap_m`` is then None).
     """
 
     def __init__(
@@ -709,6 +723,7 @@ class TransientRolling:
         tol: float = 1e-10,
         max_iter: int = 1000,
         compute_gap: bool = True,
+        solver: str = "auto",
     ) -> None:
         self.mesh = mesh
         self.friction = v.positive("friction", friction)
@@ -717,7 +732,11 @@ class TransientRolling:
             raise ConfigError("tol", f"must be < 1 (a relative residual), got {tol!r}")
         self.max_iter = v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS)
         self.compute_gap = bool(compute_gap)
-        self._stepper = _core.TransientStepper(mesh.kernel)
+        choice = v.choice("solver", solver, ("auto", "active-set", "iterative"))
+        if choice == "auto":
+            choice = "active-set" if mesh.n_nodes <= ACTIVE_SET_MAX_NODES else "iterative"
+        self.solver = choice
+        self._stepper = _core.TransientStepper(mesh.kernel) if choice == "active-set" else None
         self._normal: NormalResult | None = None
         self._tangential: TangentialResult | None = None
         self._step = 0
@@ -741,12 +760,14 @@ class TransientRolling:
 
     @property
     def solver_stats(self) -> dict[str, int]:
-        """The stepper's counters: steps, active-set passes, factor updates, fallbacks."""
-        return dict(self._stepper.stats)
+        """The active-set stepper's counters (passes, factor updates, fallbacks); empty for the
+        iterative solver."""
+        return {} if self._stepper is None else dict(self._stepper.stats)
 
     def reset(self) -> None:
         """Back to rest: zero tractions, no warm start."""
-        self._stepper.reset()
+        if self._stepper is not None:
+            self._stepper.reset()
         self._normal = None
         self._tangential = None
         self._step = 0
@@ -769,26 +790,70 @@ class TransientRolling:
         of force and approach — raising ConfigError naming them); the parameters fixed for the
         run (μ, tol, max_iter) were validated once in the constructor.
         """
-        ns, ts = self._stepper.step(
-            np.ascontiguousarray(h, dtype=float),
+        hv = np.ascontiguousarray(h, dtype=float)
+        if self._stepper is not None:
+            ns, ts = self._stepper.step(
+                hv,
+                approach_m=approach_m,
+                normal_force_N=normal_force_N,
+                creepage_x=creepage_x,
+                creepage_y=creepage_y,
+                spin_per_m=spin_per_m,
+                friction=self.friction,
+                tol=self.tol,
+                max_iter=self.max_iter,
+                want_gap=self.compute_gap,
+            )
+            t_normal, t_tang = self._stepper.last_times_s
+            normal = _normal_from_core(self.mesh, ns, t_normal)
+            if normal.touches_boundary:
+                raise PotentialAreaError(self.mesh.area)
+            tang = _tangential_from_core(ts, t_tang)
+        else:
+            normal, tang = self._iterative_step(
+                hv, normal_force_N, approach_m, creepage_x, creepage_y, spin_per_m
+            )
+        self._normal, self._tangential = normal, tang
+        self._step += 1
+        return RollingStep(self._step, self.distance_m, normal, tang)
+
+    def _iterative_step(
+        self,
+        h: FloatArray,
+        normal_force_N: float | None,
+        approach_m: float | None,
+        creepage_x: float,
+        creepage_y: float,
+        spin_per_m: float,
+    ) -> tuple[NormalResult, TangentialResult]:
+        """One step by the iterative kernel calls, warm-started from the previous step."""
+        kern = self.mesh.kernel
+        prev_n, prev_t = self._normal, self._tangential
+        t0 = time.perf_counter()
+        ns = kern.solve_normal(
+            h,
             approach_m=approach_m,
             normal_force_N=normal_force_N,
+            initial_pressure=None if prev_n is None else prev_n.pressure_Pa,
+            tol=self.tol,
+            max_iter=self.max_iter,
+        )
+        t1 = time.perf_counter()
+        normal = _normal_from_core(self.mesh, ns, t1 - t0)
+        if normal.touches_boundary:
+            raise PotentialAreaError(self.mesh.area)
+        ts = kern.solve_tangential(
+            normal.pressure_Pa,
             creepage_x=creepage_x,
             creepage_y=creepage_y,
             spin_per_m=spin_per_m,
             friction=self.friction,
+            previous_tx=None if prev_t is None else prev_t.traction_x_Pa,
+            previous_ty=None if prev_t is None else prev_t.traction_y_Pa,
             tol=self.tol,
             max_iter=self.max_iter,
-            want_gap=self.compute_gap,
         )
-        t_normal, t_tang = self._stepper.last_times_s
-        normal = _normal_from_core(self.mesh, ns, t_normal)
-        if normal.touches_boundary:
-            raise PotentialAreaError(self.mesh.area)
-        tang = _tangential_from_core(ts, t_tang)
-        self._normal, self._tangential = normal, tang
-        self._step += 1
-        return RollingStep(self._step, self.distance_m, normal, tang)
+        return normal, _tangential_from_core(ts, time.perf_counter() - t1)
 
 
 def hertz_for(
