@@ -114,6 +114,7 @@ def _bench_size(
         "tang_it": statistics.median(t_it),
         "fx_N": last.tangential.force_x_N,
         "warmup_a": warm * l_e / hz.semi_axis_x_m,
+        "solver": roll.solver,
     }
 
 
@@ -140,16 +141,19 @@ def main() -> None:
         print(f"\npaper case, {loading}: one warm-started transient step (normal + tangential)")
         print(
             f"{'l [mm]':>7} {'N':>6} {'set-up [ms]':>12} {'step [ms]':>10} {'iter. [ms]':>10} "
-            f"{'py [µs]':>8} {'passes n/t':>11} {'steps':>6} {'warm-up':>8}"
+            f"{'py [µs]':>8} {'passes n/t':>11} {'steps':>6} {'warm-up':>8}  solver"
         )
         for r in rows:
             print(
                 f"{r['l_mm']:7.2f} {r['N']:6d} {r['setup_s'] * 1e3:12.1f} {r['step_ms']:10.3f} "
                 f"{r['raw_ms']:10.3f} {r['overhead_us']:8.1f} "
                 f"{r['normal_it']:5.0f}/{r['tang_it']:<5.0f} {r['steps']:6d} "
-                f"{r['warmup_a']:6.1f} a"
+                f"{r['warmup_a']:6.1f} a  {r['solver']}"
             )
-        print("  step: TransientRolling.step (the stepper); iter.: the iterative kernel calls")
+        print(
+            "  step: TransientRolling.step (solver 'auto': the active-set stepper up to "
+            f"{rc.ACTIVE_SET_MAX_NODES} nodes); iter.: the iterative kernel calls"
+        )
         for a, b in itertools.pairwise(rows):
             slope = math.log(b["step_ms"] / a["step_ms"]) / math.log(b["N"] / a["N"])
             slope_it = math.log(b["raw_ms"] / a["raw_ms"]) / math.log(b["N"] / a["N"])

@@ -131,6 +131,11 @@ def test_compiled_path_rejects_bad_input() -> None:
     with pytest.raises(ConfigError) as exc:
         tr.rhs(y, f2, x2, r2, validate=False, out=np.empty(y.size - 1))
     assert exc.value.field == "out"
+    y_nan = y.copy()
+    y_nan[7] = np.nan
+    with pytest.raises(ConfigError) as exc:  # a non-finite state, on the validated path
+        tr.rhs(y_nan, f2, x2, r2)
+    assert exc.value.field == "y"
     for x, r, f, field in (
         ([L], [0], None, "positions_m"),
         ([1.0], [2], None, "rails"),

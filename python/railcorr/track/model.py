@@ -346,11 +346,14 @@ class CyclicTrack:
         state's shape and converts (and checks, in Python) anything that is not already 1-D
         float64 (int for ``rails``) arrays; ``validate=False`` only converts with np.asarray.
         ``out``: a float64 array of the state's length to write into (no allocation per step).
-        y itself is not checked for finiteness (NaN propagates).
+        ``validate=True`` also rejects a non-finite state; ``validate=False`` leaves that to the
+        caller (the integrator's own step control).
         """
         if validate:
             if np.shape(y) != (self.layout.size,):
                 raise ConfigError("y", f"expected shape ({self.layout.size},), got {np.shape(y)}")
+            if not np.isfinite(y).all():
+                raise ConfigError("y", "contains NaN or infinite values")
             if _plain_arrays(forces_N, positions_m, rails):
                 # 1-D float64/int arrays: the compiled code makes every remaining check
                 f = np.asarray(forces_N, dtype=float)
