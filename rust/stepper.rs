@@ -25,7 +25,7 @@
 //! back to those iterative solvers, warm-started, and the factors are rebuilt from their result.
 use crate::cholesky::Cholesky;
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
-use crate::influence::{apply_at, apply_tangential_at, dot, Block, Segments};
+use crate::influence::{apply_at, apply_tangential_at, Block, Segments};
 use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
 use crate::tangential::{
     assemble, project, transient_core, validate, Anderson, Rolling, TangentialResult,
@@ -572,6 +572,9 @@ impl Stepper {
         for (c, &q) in clist.iter().enumerate() {
             cidx[q] = c;
         }
+        if self.rows.len() != n {
+            self.rows = vec![Vec::new(); n];
+        }
         if self.row_clist != clist {
             self.rows.iter_mut().for_each(Vec::clear);
             self.row_clist.clone_from(&clist);
@@ -612,6 +615,8 @@ impl Stepper {
         // residual grows (the map is only locally smooth).
         let mut anderson: Option<(Vec<usize>, Anderson)> = None;
         let mut last_residual = f64::INFINITY;
+        let (mut sblock, mut sblock_list) = (Vec::<f64>::new(), Vec::<usize>::new());
+        let (mut ssx, mut ssy) = (Vec::<f64>::new(), Vec::<f64>::new());
         for pass in 1..=MAX_OUTER {
             self.stats.tangential_passes += 1;
             // Slip tractions on the bound, stick tractions from the factor.
@@ -662,15 +667,17 @@ impl Stepper {
                 }
                 let c = cidx[q];
                 let (rx, ry) = rows[q].split_at(2 * nc);
-                sx[q] = bx[q] + dot_fast(simd, rx, &pc);
-                sy[q] = by[q] + dot_fast(simd, ry, &pc);
+                let (ux, uy) = dot2_fast(simd, rx, ry, &pc);
+                sx[q] = bx[q] + ux;
+                sy[q] = by[q] + uy;
                 let (tx, ty) = (pc[c], pc[nc + c]);
                 let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
-                let (qx, qy) = project(vx, vy, g[q]);
-                let r = ((qx - tx).powi(2) + (qy - ty).powi(2)).sqrt() / gmax;
+                let v = (vx * vx + vy * vy).sqrt();
+                let sc = if v > g[q] { g[q] / v } else { 1.0 };
+                let r = ((vx * sc - tx).powi(2) + (vy * sc - ty).powi(2)).sqrt() / gmax;
                 residual = residual.max(r);
                 // Inside the disc after its block update: the node sticks.
-                if r > tol && (vx * vx + vy * vy).sqrt() < g[q] {
+                if r > tol && v < g[q] {
                     to_stick.push(q);
                 }
             }
@@ -703,10 +710,31 @@ impl Stepper {
                 .map(|&q| self.dir_x[q] * g[q])
                 .chain(slist.iter().map(|&q| self.dir_y[q] * g[q]))
                 .collect();
+            let ns = slist.len();
+            if sblock_list != slist {
+                // The slip–slip block in sweep order: row a holds D(a, b) for every slip node b
+                // (xx, xy, yy parts; symmetric, so it is also column a), contiguous for the
+                // update of the later nodes.
+                sblock.resize(3 * ns * ns, 0.0);
+                for (a, &qa) in slist.iter().enumerate() {
+                    let (rx, ry) = rows[qa].split_at(2 * nc);
+                    for (b, &qb) in slist.iter().enumerate() {
+                        let cb = cidx[qb];
+                        sblock[a * ns + b] = rx[cb];
+                        sblock[ns * ns + a * ns + b] = rx[nc + cb];
+                        sblock[2 * ns * ns + a * ns + b] = ry[nc + cb];
+                    }
+                }
+                sblock_list.clone_from(&slist);
+            }
+            ssx.clear();
+            ssx.extend(slist.iter().map(|&q| sx[q]));
+            ssy.clear();
+            ssy.extend(slist.iter().map(|&q| sy[q]));
             for (a, &q) in slist.iter().enumerate() {
                 let c = cidx[q];
                 let (tx, ty) = (pc[c], pc[nc + c]);
-                let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
+                let (vx, vy) = (tx - ssx[a] / d, ty - ssy[a] / d);
                 let v = (vx * vx + vy * vy).sqrt();
                 if v == 0.0 {
                     continue;
@@ -719,10 +747,20 @@ impl Stepper {
                 pc[nc + c] = vy * sc;
                 // Only the nodes still to come in this sweep need it (S is recomputed from
                 // scratch at the next pass).
-                for &j in &slist[a + 1..] {
-                    let (rx, ry) = rows[j].split_at(2 * nc);
-                    sx[j] += rx[c] * dx + rx[nc + c] * dy;
-                    sy[j] += ry[c] * dx + ry[nc + c] * dy;
+                let r = a * ns + a + 1..a * ns + ns;
+                let (bxx, bxy, byy) = (
+                    &sblock[r.clone()],
+                    &sblock[ns * ns + r.start..ns * ns + r.end],
+                    &sblock[2 * ns * ns + r.start..2 * ns * ns + r.end],
+                );
+                for (((sxj, syj), (&m11, &m12)), &m22) in ssx[a + 1..]
+                    .iter_mut()
+                    .zip(ssy[a + 1..].iter_mut())
+                    .zip(bxx.iter().zip(bxy))
+                    .zip(byy)
+                {
+                    *sxj += m11 * dx + m12 * dy;
+                    *syj += m12 * dx + m22 * dy;
                 }
             }
             let fixed_sets = to_stick.is_empty() && to_slip.is_empty();
@@ -731,7 +769,6 @@ impl Stepper {
             }
             last_residual = residual;
             if fixed_sets && !slist.is_empty() {
-                let ns = slist.len();
                 if anderson.as_ref().is_none_or(|(l, _)| *l != slist) {
                     anderson = Some((slist.clone(), Anderson::new(2 * ns, ANDERSON_DEPTH)));
                 }
@@ -755,6 +792,7 @@ impl Stepper {
             for q in to_stick {
                 slip[q] = false;
                 if !self.stick_push(k, q) {
+                    self.rows = rows;
                     return self
                         .tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
                 }
@@ -884,27 +922,7 @@ impl std::ops::Deref for NodeSet {
     }
 }
 
-/// Σ aᵢbᵢ, by an AVX2+FMA build where `simd` (run-time detected) says the CPU has it.
-#[inline]
-fn dot_fast(simd: bool, a: &[f64], b: &[f64]) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if simd {
-            // SAFETY: `simd` is the kernel's run-time detection of AVX2 and FMA.
-            return unsafe { dot_avx2(a, b) };
-        }
-    }
-    let _ = simd;
-    dot(a, b)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
-    dot(a, b)
-}
-
-/// acc += s·u + t·v (same dispatch as [`dot_fast`]).
+/// acc += s·u + t·v, by an AVX2+FMA build where `simd` (run-time detected) says the CPU has it.
 #[inline]
 fn axpy2(simd: bool, acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
     #[cfg(target_arch = "x86_64")]
@@ -1100,4 +1118,47 @@ mod tests {
         let e = st.step(&k, &bad, NormalLoad::Force(1e3), &roll, 1e-9, 10, true);
         assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "h"));
     }
+}
+
+/// (Σ a·c, Σ b·c) in one pass over c (same dispatch as [`axpy2`]).
+#[inline]
+fn dot2_fast(simd: bool, a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if simd {
+            // SAFETY: `simd` is the kernel's run-time detection of AVX2 and FMA.
+            return unsafe { dot2_avx2(a, b, c) };
+        }
+    }
+    let _ = simd;
+    dot2_generic(a, b, c)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn dot2_avx2(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    dot2_generic(a, b, c)
+}
+
+#[inline(always)]
+fn dot2_generic(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    let n = a.len().min(b.len()).min(c.len());
+    let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
+    let mut sa = [0.0f64; 8];
+    let mut sb = [0.0f64; 8];
+    let (ca, cb, cc) = (a.chunks_exact(8), b.chunks_exact(8), c.chunks_exact(8));
+    let (ra, rb, rc) = (ca.remainder(), cb.remainder(), cc.remainder());
+    for ((x, y), z) in ca.zip(cb).zip(cc) {
+        for k in 0..8 {
+            sa[k] += x[k] * z[k];
+            sb[k] += y[k] * z[k];
+        }
+    }
+    let mut ta = ((sa[0] + sa[4]) + (sa[1] + sa[5])) + ((sa[2] + sa[6]) + (sa[3] + sa[7]));
+    let mut tb = ((sb[0] + sb[4]) + (sb[1] + sb[5])) + ((sb[2] + sb[6]) + (sb[3] + sb[7]));
+    for ((x, y), z) in ra.iter().zip(rb).zip(rc) {
+        ta += x * z;
+        tb += y * z;
+    }
+    (ta, tb)
 }
