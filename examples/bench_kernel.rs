@@ -15,6 +15,19 @@
 use railcorr::{solve_normal, solve_steady, solve_transient, Kernel, NormalLoad, Rolling, Stepper};
 use std::time::Instant;
 
+/// h of the wheel on rail (combined radii `rx`, `ry`) with a 10 µm, 40 mm sinusoid shifted by
+/// `shift` under the patch.
+fn corrugated_h(m: &railcorr::mesh::Mesh, rx: f64, ry: f64, shift: f64) -> Vec<f64> {
+    (0..m.n())
+        .map(|q| {
+            let (x, y) = (m.x[q], m.y[q]);
+            x * x / (2.0 * rx)
+                + y * y / (2.0 * ry)
+                + 10e-6 * (2.0 * std::f64::consts::PI * (x + shift) / 0.04).sin()
+        })
+        .collect()
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -58,16 +71,7 @@ fn main() {
             };
             k.tables.avx2_fma = simd && product != "generic";
             let m = &k.mesh;
-            let h_at = |shift: f64| -> Vec<f64> {
-                (0..m.n())
-                    .map(|q| {
-                        let (x, y) = (m.x[q], m.y[q]);
-                        x * x / (2.0 * rx)
-                            + y * y / (2.0 * ry)
-                            + 10e-6 * (2.0 * std::f64::consts::PI * (x + shift) / 0.04).sin()
-                    })
-                    .collect()
-            };
+            let h_at = |shift: f64| corrugated_h(m, rx, ry, shift);
             let n0 = solve_normal(&k, &h_at(0.0), NormalLoad::Force(fnr), None, tol, 2000).unwrap();
             let t1 = Instant::now();
             let st = solve_steady(&k, &n0.pressure, &roll, None, tol, 5000).unwrap();
@@ -113,16 +117,7 @@ fn main() {
         // The active-set stepper (rust/stepper.rs) from rest over the same rail, checked
         // against the iterative solvers step by step.
         let m = &k.mesh;
-        let h_at = |shift: f64| -> Vec<f64> {
-            (0..m.n())
-                .map(|q| {
-                    let (x, y) = (m.x[q], m.y[q]);
-                    x * x / (2.0 * rx)
-                        + y * y / (2.0 * ry)
-                        + 10e-6 * (2.0 * std::f64::consts::PI * (x + shift) / 0.04).sin()
-                })
-                .collect()
-        };
+        let h_at = |shift: f64| corrugated_h(m, rx, ry, shift);
         let warm = (3.0 * 12e-3 / l).ceil() as usize;
         let mut stp = Stepper::new(&k);
         let (mut tn, mut ts) = (Vec::new(), Vec::new());
