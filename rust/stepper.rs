@@ -32,6 +32,16 @@ use crate::tangential::{
 };
 use crate::Kernel;
 
+fn kernel_id(k: &Kernel) -> [f64; 5] {
+    [
+        k.mesh.l,
+        k.mesh.half_length,
+        k.mesh.half_width,
+        k.youngs_modulus,
+        k.poisson_ratio,
+    ]
+}
+
 /// Passes of an active-set loop before the step falls back to the iterative solver.
 pub const MAX_OUTER: usize = 40;
 
@@ -62,6 +72,8 @@ pub struct StepStats {
 #[derive(Debug, Clone)]
 pub struct Stepper {
     n: usize,
+    /// (l, half-length, half-width, E, ν) of the kernel the factors belong to.
+    kernel_id: [f64; 5],
     // Normal problem: contact set (factor order), node -> position, factor, z1 = D_CC⁻¹ 1.
     cset: NodeSet,
     nf: Cholesky,
@@ -89,19 +101,23 @@ pub struct Stepper {
 impl Stepper {
     /// A stepper at rest for the kernel `k` (its node count fixes the state size).
     pub fn new(k: &Kernel) -> Self {
-        Self::new_sized(k.mesh.n())
+        let mut s = Self::new_sized(k.mesh.n());
+        s.kernel_id = kernel_id(k);
+        s
     }
 
     /// Back to rest: zero tractions, no warm start (the factors are dropped; counters kept).
     pub fn reset(&mut self) {
-        let stats = self.stats;
+        let (stats, id) = (self.stats, self.kernel_id);
         *self = Self::new_sized(self.n);
         self.stats = stats;
+        self.kernel_id = id;
     }
 
     fn new_sized(n: usize) -> Self {
         Stepper {
             n,
+            kernel_id: [0.0; 5],
             cset: NodeSet::new(n),
             nf: Cholesky::new(),
             z1: Vec::new(),
@@ -123,11 +139,6 @@ impl Stepper {
         }
     }
 
-    /// Tractions of the last step (zero at rest).
-    pub fn tractions(&self) -> (&[f64], &[f64]) {
-        (&self.tx, &self.ty)
-    }
-
     /// One step: the normal problem for `h` (m, without the approach) and `load`, then the
     /// transient tangential problem for `roll` with the tractions of the previous step carried
     /// by one element (from rest on the first step). `want_gap`: also compute the gap at every
@@ -143,13 +154,18 @@ impl Stepper {
         max_iter: usize,
         want_gap: bool,
     ) -> Result<(NormalResult, TangentialResult)> {
-        if k.mesh.n() != self.n {
+        // The factors and the carried displacements belong to one kernel: another mesh or
+        // material would silently give wrong results.
+        if k.mesh.n() != self.n || kernel_id(k) != self.kernel_id {
             return Err(KernelError::config(
                 "kernel",
                 format!(
-                    "the stepper was made for {} nodes, this kernel has {}",
+                    "the stepper was made for another kernel ({} nodes, l, L, W, E, nu = {:?}); \
+                     this one has {} nodes, {:?}",
                     self.n,
-                    k.mesh.n()
+                    self.kernel_id,
+                    k.mesh.n(),
+                    kernel_id(k)
                 ),
             ));
         }
@@ -1111,6 +1127,10 @@ mod tests {
             10,
             true,
         );
+        assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "kernel"));
+        // So is a kernel of the same size but another material (the factors would not fit).
+        let k3 = Kernel::new(1e-3, 12e-3, 9e-3, 200e9, 0.28).unwrap();
+        let e = st.step(&k3, &h, NormalLoad::Force(1e3), &roll, 1e-9, 10, true);
         assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "kernel"));
         // Bad input is named, as in the iterative solvers.
         let mut bad = h.clone();
