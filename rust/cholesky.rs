@@ -10,7 +10,7 @@
 //!
 //! Storage: row-major lower triangle in a square buffer of side `cap` (rows contiguous, so the
 //! forward substitution and the row form of the back substitution are contiguous dot/axpy).
-use crate::influence::dot;
+use crate::simd;
 
 #[derive(Debug, Clone, Default)]
 pub struct Cholesky {
@@ -87,33 +87,14 @@ impl Cholesky {
     pub fn push(&mut self, col: &[f64], diag: f64) -> bool {
         debug_assert_eq!(col.len(), self.n);
         self.reserve(self.n + 1);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: both features were detected at run time just above.
-                return unsafe { self.push_avx2(col, diag) };
-            }
-        }
-        self.push_generic(col, diag)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn push_avx2(&mut self, col: &[f64], diag: f64) -> bool {
-        self.push_generic(col, diag)
-    }
-
-    #[inline(always)]
-    fn push_generic(&mut self, col: &[f64], diag: f64) -> bool {
         let n = self.n;
         let cap = self.cap;
         let (head, tail) = self.l.split_at_mut(n * cap);
         let new = &mut tail[..n + 1];
         let mut s = 0.0;
         for j in 0..n {
-            let v = (col[j] - dot(&head[j * cap..j * cap + j], &new[..j])) / head[j * cap + j];
+            let v =
+                (col[j] - simd::dot(&head[j * cap..j * cap + j], &new[..j])) / head[j * cap + j];
             new[j] = v;
             s += v * v;
         }
@@ -158,43 +139,140 @@ impl Cholesky {
         self.n = n - 1;
     }
 
-    /// Solve A x = b in place (b: n values). Uses an AVX2+FMA build of the same loops where
-    /// the CPU has them (detected at run time).
+    /// Solve A x = b in place (b: n values): forward substitution by row dot products, back
+    /// substitution by row axpys (both contiguous in the row-major lower triangle), four rows
+    /// at a time (b read once per four rows, the 4×4 diagonal blocks by scalar substitution),
+    /// with the hand-vectorised kernels of [`crate::simd`] where the CPU has AVX2 + FMA.
     pub fn solve(&self, b: &mut [f64]) {
         debug_assert_eq!(b.len(), self.n);
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("fma")
-            {
-                // SAFETY: both features were detected at run time just above.
+            if simd::has_avx2_fma() {
+                // SAFETY: both features detected at run time just above.
                 return unsafe { self.solve_avx2(b) };
             }
         }
-        self.solve_generic(b);
+        self.solve_with(b, &Portable);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    fn solve_avx2(&self, b: &mut [f64]) {
-        self.solve_generic(b);
+    unsafe fn solve_avx2(&self, b: &mut [f64]) {
+        self.solve_with(b, &Avx2);
     }
 
     #[inline(always)]
-    fn solve_generic(&self, b: &mut [f64]) {
+    fn solve_with(&self, b: &mut [f64], k: &impl Kernels) {
         let n = self.n;
-        for i in 0..n {
-            let r = self.row(i);
-            b[i] = (b[i] - dot(&r[..i], &b[..i])) / r[i];
+        let nb = n / 4 * 4;
+        // L y = b: blocks of four rows.
+        for i0 in (0..nb).step_by(4) {
+            let r = [
+                self.row(i0),
+                self.row(i0 + 1),
+                self.row(i0 + 2),
+                self.row(i0 + 3),
+            ];
+            let s = k.dot4(
+                [&r[0][..i0], &r[1][..i0], &r[2][..i0], &r[3][..i0]],
+                &b[..i0],
+            );
+            for a in 0..4 {
+                let i = i0 + a;
+                let mut v = b[i] - s[a];
+                for m in 0..a {
+                    v -= r[a][i0 + m] * b[i0 + m];
+                }
+                b[i] = v / r[a][i];
+            }
         }
-        for i in (0..n).rev() {
+        for i in nb..n {
+            let r = self.row(i);
+            b[i] = (b[i] - k.dot(&r[..i], &b[..i])) / r[i];
+        }
+        // Lᵀ x = y: the trailing rows one by one, then blocks of four downwards.
+        for i in (nb..n).rev() {
             let r = self.row(i);
             let xi = b[i] / r[i];
             b[i] = xi;
-            for (bm, lm) in b[..i].iter_mut().zip(&r[..i]) {
-                *bm -= lm * xi;
-            }
+            k.axpy(&mut b[..i], -xi, &r[..i]);
         }
+        for i0 in (0..nb).step_by(4).rev() {
+            let r = [
+                self.row(i0),
+                self.row(i0 + 1),
+                self.row(i0 + 2),
+                self.row(i0 + 3),
+            ];
+            for a in (0..4).rev() {
+                let i = i0 + a;
+                let xi = b[i] / r[a][i];
+                b[i] = xi;
+                for m in 0..a {
+                    b[i0 + m] -= r[a][i0 + m] * xi;
+                }
+            }
+            let x = [-b[i0], -b[i0 + 1], -b[i0 + 2], -b[i0 + 3]];
+            let (head, _) = b.split_at_mut(i0);
+            k.axpy4(
+                head,
+                x,
+                [&r[0][..i0], &r[1][..i0], &r[2][..i0], &r[3][..i0]],
+            );
+        }
+    }
+}
+
+/// The dense kernels a triangular solve needs, portable or AVX2 (chosen once per solve).
+trait Kernels {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64;
+    fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4];
+    fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]);
+    fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]);
+}
+
+struct Portable;
+
+impl Kernels for Portable {
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        simd::generic::dot(a, b)
+    }
+    fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+        simd::generic::dot4(r, x)
+    }
+    fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]) {
+        simd::generic::axpy(y, s, x)
+    }
+    fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
+        simd::generic::axpy4(y, s, r)
+    }
+}
+
+/// Made only inside `solve_avx2`, i.e. after the run-time detection of AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+struct Avx2;
+
+#[cfg(target_arch = "x86_64")]
+impl Kernels for Avx2 {
+    #[inline(always)]
+    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
+        // SAFETY: an `Avx2` exists only after detection (see `Cholesky::solve`).
+        unsafe { simd::dot_avx2(a, b) }
+    }
+    #[inline(always)]
+    fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+        // SAFETY: as above.
+        unsafe { simd::dot4_avx2(r, x) }
+    }
+    #[inline(always)]
+    fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]) {
+        // SAFETY: as above.
+        unsafe { simd::axpy_avx2(y, s, x) }
+    }
+    #[inline(always)]
+    fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
+        // SAFETY: as above.
+        unsafe { simd::axpy4_avx2(y, s, r) }
     }
 }
 

@@ -320,39 +320,8 @@ impl Tables {
     }
 }
 
-/// Σ a_k b_k: 16 independent accumulators over blocks of 16 (four SIMD vectors in flight, so
-/// an FMA build is not bound by the add latency), then blocks of 4, then the tail.
-#[inline(always)]
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut wide = [0.0f64; 16];
-    let ca = a.chunks_exact(16);
-    let cb = b.chunks_exact(16);
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for z in 0..16 {
-            wide[z] += x[z] * y[z];
-        }
-    }
-    let mut acc = [0.0f64; 4];
-    for z in 0..4 {
-        acc[z] = (wide[z] + wide[z + 4]) + (wide[z + 8] + wide[z + 12]);
-    }
-    let ca = ra.chunks_exact(4);
-    let cb = rb.chunks_exact(4);
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for z in 0..4 {
-            acc[z] += x[z] * y[z];
-        }
-    }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
-    }
-    s
-}
+/// Σ a_k b_k (hand-vectorised where the CPU has AVX2 + FMA; see [`crate::simd`]).
+pub use crate::simd::dot;
 
 /// A set of load nodes as row segments: (row index, first node in row, count).
 #[derive(Debug, Clone, Default)]
@@ -382,7 +351,9 @@ impl Segments {
     }
 }
 
-/// (D_b p)_I for the field node `k`, summed over the load nodes in `segs`, shifted by `shift`.
+/// (D_b p)_I for the field node `k`, summed over the load nodes in `segs`, shifted by `shift`:
+/// one contiguous dot product per lattice row (the tables are stored so that a row of load
+/// nodes is a contiguous run of coefficients).
 #[inline]
 pub fn apply_at(
     mesh: &Mesh,
@@ -396,16 +367,28 @@ pub fn apply_at(
     #[cfg(target_arch = "x86_64")]
     {
         if tables.avx2_fma {
-            // SAFETY: `avx2_fma` is set only after runtime detection of both features.
+            // SAFETY: `avx2_fma` is set only after run-time detection of both features.
             return unsafe { apply_avx2(mesh, tab, tables, segs, p, k, shift) };
         }
     }
-    apply_generic(mesh, tab, tables, segs, p, k, shift)
+    apply_with(
+        mesh,
+        tab,
+        tables,
+        segs,
+        p,
+        k,
+        shift,
+        crate::simd::generic::dot,
+    )
 }
 
+/// One dispatch per field node, so that the per-row products inline (short rows: the call
+/// overhead would otherwise be a good part of the product).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn apply_avx2(
+#[allow(clippy::too_many_arguments)]
+unsafe fn apply_avx2(
     mesh: &Mesh,
     tab: &[f64],
     tables: &Tables,
@@ -414,11 +397,15 @@ fn apply_avx2(
     k: usize,
     shift: i64,
 ) -> f64 {
-    apply_generic(mesh, tab, tables, segs, p, k, shift)
+    // SAFETY (closure): inside this function the features are enabled.
+    apply_with(mesh, tab, tables, segs, p, k, shift, |a, b| unsafe {
+        crate::simd::dot_avx2(a, b)
+    })
 }
 
 #[inline(always)]
-fn apply_generic(
+#[allow(clippy::too_many_arguments)]
+fn apply_with(
     mesh: &Mesh,
     tab: &[f64],
     tables: &Tables,
@@ -426,6 +413,7 @@ fn apply_generic(
     p: &[f64],
     k: usize,
     shift: i64,
+    dot: impl Fn(&[f64], &[f64]) -> f64,
 ) -> f64 {
     let (i, j) = mesh.index[k];
     let mut s = 0.0;
@@ -438,8 +426,8 @@ fn apply_generic(
     s
 }
 
-/// Tangential (u_x, u_y) at field node `k` due to (p_x, p_y) on `segs` (blocks 11, 12, 22).
-/// Dispatches once per call to an AVX2+FMA build of the same loop where the CPU has it.
+/// Tangential (u_x, u_y) at field node `k` due to (p_x, p_y) on `segs` (blocks 11, 12, 22),
+/// one fused 2×2-block row product per lattice row.
 #[inline]
 pub fn apply_tangential_at(
     mesh: &Mesh,
@@ -453,16 +441,26 @@ pub fn apply_tangential_at(
     #[cfg(target_arch = "x86_64")]
     {
         if tables.avx2_fma {
-            // SAFETY: `avx2_fma` is set only after runtime detection of both features.
+            // SAFETY: `avx2_fma` is set only after run-time detection of both features.
             return unsafe { tangential_avx2(mesh, tables, segs, px, py, k, shift) };
         }
     }
-    tangential_generic(mesh, tables, segs, px, py, k, shift)
+    tangential_with(
+        mesh,
+        tables,
+        segs,
+        px,
+        py,
+        k,
+        shift,
+        crate::simd::generic::dot_tangential,
+    )
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn tangential_avx2(
+#[allow(clippy::too_many_arguments)]
+unsafe fn tangential_avx2(
     mesh: &Mesh,
     tables: &Tables,
     segs: &Segments,
@@ -471,11 +469,22 @@ fn tangential_avx2(
     k: usize,
     shift: i64,
 ) -> (f64, f64) {
-    tangential_generic(mesh, tables, segs, px, py, k, shift)
+    // SAFETY (closure): inside this function the features are enabled.
+    tangential_with(
+        mesh,
+        tables,
+        segs,
+        px,
+        py,
+        k,
+        shift,
+        |a11, a12, a22, x, y| unsafe { crate::simd::dot_tangential_avx2(a11, a12, a22, x, y) },
+    )
 }
 
 #[inline(always)]
-fn tangential_generic(
+#[allow(clippy::too_many_arguments)]
+fn tangential_with(
     mesh: &Mesh,
     tables: &Tables,
     segs: &Segments,
@@ -483,45 +492,21 @@ fn tangential_generic(
     py: &[f64],
     k: usize,
     shift: i64,
+    prod: impl Fn(&[f64], &[f64], &[f64], &[f64], &[f64]) -> (f64, f64),
 ) -> (f64, f64) {
     let (i, j) = mesh.index[k];
     let (t11, t22, t12) = (&tables.data[1], &tables.data[2], &tables.data[3]);
-    let mut lx = [0.0f64; 4];
-    let mut ly = [0.0f64; 4];
+    let (mut ux, mut uy) = (0.0, 0.0);
     for &(r, first, n) in &segs.segs {
         let row = mesh.rows[r];
         let a = row.start + first;
         let b0 = tables.row_start(i, j, shift, row.i0 + first as i64, row.j);
         let (a11, a22, a12) = (&t11[b0..b0 + n], &t22[b0..b0 + n], &t12[b0..b0 + n]);
-        let (qx, qy) = (&px[a..a + n], &py[a..a + n]);
-        // Lanes of 4: the compiler keeps the 4 × 4 partial sums in SIMD registers.
-        let c11 = a11.chunks_exact(4);
-        let c22 = a22.chunks_exact(4);
-        let c12 = a12.chunks_exact(4);
-        let cx = qx.chunks_exact(4);
-        let cy = qy.chunks_exact(4);
-        let (r11, r22, r12, rx, ry) = (
-            c11.remainder(),
-            c22.remainder(),
-            c12.remainder(),
-            cx.remainder(),
-            cy.remainder(),
-        );
-        for ((((b11, b22), b12), x), y) in c11.zip(c22).zip(c12).zip(cx).zip(cy) {
-            for z in 0..4 {
-                lx[z] += b11[z] * x[z] + b12[z] * y[z];
-                ly[z] += b12[z] * x[z] + b22[z] * y[z];
-            }
-        }
-        for z in 0..r11.len() {
-            lx[0] += r11[z] * rx[z] + r12[z] * ry[z];
-            ly[0] += r12[z] * rx[z] + r22[z] * ry[z];
-        }
+        let (lx, ly) = prod(a11, a12, a22, &px[a..a + n], &py[a..a + n]);
+        ux += lx;
+        uy += ly;
     }
-    (
-        (lx[0] + lx[1]) + (lx[2] + lx[3]),
-        (ly[0] + ly[1]) + (ly[2] + ly[3]),
-    )
+    (ux, uy)
 }
 
 #[cfg(test)]

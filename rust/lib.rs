@@ -13,6 +13,7 @@ pub mod error;
 pub mod influence;
 pub mod mesh;
 pub mod normal;
+pub mod simd;
 pub mod stepper;
 pub mod tangential;
 pub mod track;

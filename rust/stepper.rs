@@ -27,6 +27,7 @@ use crate::cholesky::Cholesky;
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
 use crate::influence::{apply_at, apply_tangential_at, Block, Segments};
 use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
+use crate::simd;
 use crate::tangential::{
     assemble, project, transient_core, validate, Anderson, Rolling, TangentialResult,
 };
@@ -47,6 +48,11 @@ pub const MAX_OUTER: usize = 40;
 
 /// History depth of the Anderson acceleration of the slip-direction sweeps.
 const ANDERSON_DEPTH: usize = 4;
+
+/// Gauss–Seidel sweeps over the slip nodes per pass (measured: 2 sweeps take 7.4 passes per
+/// step where one takes 9.1, for the paper case at 1 mm; more sweeps gain less than they cost,
+/// the slow mode being the stick–slip coupling that only the stick solve corrects).
+const SLIP_SWEEPS: usize = 2;
 
 const NONE: usize = usize::MAX;
 
@@ -577,11 +583,12 @@ impl Stepper {
         }
         let d = k.tables.get(Block::B11, 0, 0);
         // Contact nodes in node order (index c); the rows of D of the slip nodes against them
-        // are gathered (row x = [D11 | D12], row y = [D12 | D22] over the contact nodes, as
-        // contiguous copies of the lattice tables per run of a lattice row) and kept while the
-        // contact set stays the same: both products of a pass are then dense,
-        // S_Sl = b + D_Sl,C p and, by symmetry, D_St,Sl p_Sl = Σ_Sl (p_x row_x + p_y row_y)
-        // restricted to the stick columns. p is held as [p_x | p_y] over the contact nodes.
+        // are gathered (D11, D12, D22 over the contact nodes, as contiguous copies of the
+        // lattice tables per run of a lattice row) and kept while the contact set stays the
+        // same: both products of a pass are then dense 2×2-block row products,
+        // S_Sl = b + D_Sl,C p and, by symmetry, D_St,Sl p_Sl = Σ_Sl D_C,I p_I restricted to the
+        // stick columns, two slip rows at a time. p is held as [p_x | p_y] over the contact
+        // nodes.
         let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
         let nc = clist.len();
         let mut cidx = vec![NONE; n];
@@ -604,7 +611,7 @@ impl Stepper {
         }
         let gather = |q: usize| -> Vec<f64> {
             let (i, j) = mesh.index[q];
-            let mut r = vec![0.0; 4 * nc];
+            let mut r = vec![0.0; 3 * nc];
             let (t11, t22, t12) = (
                 &k.tables.data[Block::B11 as usize],
                 &k.tables.data[Block::B22 as usize],
@@ -615,8 +622,7 @@ impl Stepper {
                 let src = b0..b0 + len;
                 r[c0..c0 + len].copy_from_slice(&t11[src.clone()]);
                 r[nc + c0..nc + c0 + len].copy_from_slice(&t12[src.clone()]);
-                r[2 * nc + c0..2 * nc + c0 + len].copy_from_slice(&t12[src.clone()]);
-                r[3 * nc + c0..3 * nc + c0 + len].copy_from_slice(&t22[src]);
+                r[2 * nc + c0..2 * nc + c0 + len].copy_from_slice(&t22[src]);
             }
             r
         };
@@ -626,7 +632,7 @@ impl Stepper {
         let mut sx = vec![0.0; n];
         let mut sy = vec![0.0; n];
         let mut rhs: Vec<f64> = Vec::new();
-        let simd = k.tables.avx2_fma;
+        let mut slip_now: Vec<usize> = Vec::new();
         // Anderson acceleration of the sweeps while the sets stay fixed, dropped when the
         // residual grows (the map is only locally smooth).
         let mut anderson: Option<(Vec<usize>, Anderson)> = None;
@@ -638,19 +644,34 @@ impl Stepper {
             // Slip tractions on the bound, stick tractions from the factor.
             pc.iter_mut().for_each(|v| *v = 0.0);
             acc.iter_mut().for_each(|v| *v = 0.0);
+            slip_now.clear();
             for &q in &clist {
                 if !slip[q] {
                     continue;
                 }
                 let c = cidx[q];
-                let (tx, ty) = (g[q] * self.dir_x[q], g[q] * self.dir_y[q]);
-                pc[c] = tx;
-                pc[nc + c] = ty;
+                pc[c] = g[q] * self.dir_x[q];
+                pc[nc + c] = g[q] * self.dir_y[q];
                 if rows[q].is_empty() {
                     rows[q] = gather(q);
                 }
-                let (rx, ry) = rows[q].split_at(2 * nc);
-                axpy2(simd, &mut acc, tx, rx, ty, ry);
+                slip_now.push(q);
+            }
+            // acc = D_C,Sl p_Sl, two slip nodes per sweep over acc.
+            {
+                let (acc_x, acc_y) = acc.split_at_mut(nc);
+                for pair in slip_now.chunks(2) {
+                    let (q0, c0) = (pair[0], cidx[pair[0]]);
+                    let r0 = blocks(&rows[q0], nc);
+                    if let [_, q1] = *pair {
+                        let c1 = cidx[q1];
+                        let r1 = blocks(&rows[q1], nc);
+                        let (d0, d1) = ([pc[c0], pc[nc + c0]], [pc[c1], pc[nc + c1]]);
+                        simd::block_axpy2(acc_x, acc_y, r0, d0, r1, d1);
+                    } else {
+                        simd::block_axpy(acc_x, acc_y, r0[0], r0[1], r0[2], pc[c0], pc[nc + c0]);
+                    }
+                }
             }
             rhs.clear();
             for &q in &self.sset {
@@ -677,15 +698,24 @@ impl Stepper {
                     to_slip.push(q);
                 }
             }
-            for &q in &clist {
-                if !slip[q] {
-                    continue;
+            // S_Sl = b + D_Sl,C p, two slip nodes per sweep over p.
+            {
+                let (px_c, py_c) = pc.split_at(nc);
+                for pair in slip_now.chunks(2) {
+                    let q0 = pair[0];
+                    let r0 = blocks(&rows[q0], nc);
+                    if let [_, q1] = *pair {
+                        let u = simd::dot_tangential2(r0, blocks(&rows[q1], nc), px_c, py_c);
+                        (sx[q0], sy[q0]) = (bx[q0] + u[0], by[q0] + u[1]);
+                        (sx[q1], sy[q1]) = (bx[q1] + u[2], by[q1] + u[3]);
+                    } else {
+                        let (ux, uy) = simd::dot_tangential(r0[0], r0[1], r0[2], px_c, py_c);
+                        (sx[q0], sy[q0]) = (bx[q0] + ux, by[q0] + uy);
+                    }
                 }
+            }
+            for &q in &slip_now {
                 let c = cidx[q];
-                let (rx, ry) = rows[q].split_at(2 * nc);
-                let (ux, uy) = dot2_fast(simd, rx, ry, &pc);
-                sx[q] = bx[q] + ux;
-                sy[q] = by[q] + uy;
                 let (tx, ty) = (pc[c], pc[nc + c]);
                 let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
                 let v = (vx * vx + vy * vy).sqrt();
@@ -733,12 +763,12 @@ impl Stepper {
                 // update of the later nodes.
                 sblock.resize(3 * ns * ns, 0.0);
                 for (a, &qa) in slist.iter().enumerate() {
-                    let (rx, ry) = rows[qa].split_at(2 * nc);
+                    let [r11, r12, r22] = blocks(&rows[qa], nc);
                     for (b, &qb) in slist.iter().enumerate() {
                         let cb = cidx[qb];
-                        sblock[a * ns + b] = rx[cb];
-                        sblock[ns * ns + a * ns + b] = rx[nc + cb];
-                        sblock[2 * ns * ns + a * ns + b] = ry[nc + cb];
+                        sblock[a * ns + b] = r11[cb];
+                        sblock[ns * ns + a * ns + b] = r12[cb];
+                        sblock[2 * ns * ns + a * ns + b] = r22[cb];
                     }
                 }
                 sblock_list.clone_from(&slist);
@@ -747,36 +777,33 @@ impl Stepper {
             ssx.extend(slist.iter().map(|&q| sx[q]));
             ssy.clear();
             ssy.extend(slist.iter().map(|&q| sy[q]));
-            for (a, &q) in slist.iter().enumerate() {
-                let c = cidx[q];
-                let (tx, ty) = (pc[c], pc[nc + c]);
-                let (vx, vy) = (tx - ssx[a] / d, ty - ssy[a] / d);
-                let v = (vx * vx + vy * vy).sqrt();
-                if v == 0.0 {
-                    continue;
-                }
-                self.dir_x[q] = vx / v;
-                self.dir_y[q] = vy / v;
-                let sc = if v > g[q] { g[q] / v } else { 1.0 };
-                let (dx, dy) = (vx * sc - tx, vy * sc - ty);
-                pc[c] = vx * sc;
-                pc[nc + c] = vy * sc;
-                // Only the nodes still to come in this sweep need it (S is recomputed from
-                // scratch at the next pass).
-                let r = a * ns + a + 1..a * ns + ns;
-                let (bxx, bxy, byy) = (
-                    &sblock[r.clone()],
-                    &sblock[ns * ns + r.start..ns * ns + r.end],
-                    &sblock[2 * ns * ns + r.start..2 * ns * ns + r.end],
-                );
-                for (((sxj, syj), (&m11, &m12)), &m22) in ssx[a + 1..]
-                    .iter_mut()
-                    .zip(ssy[a + 1..].iter_mut())
-                    .zip(bxx.iter().zip(bxy))
-                    .zip(byy)
-                {
-                    *sxj += m11 * dx + m12 * dy;
-                    *syj += m12 * dx + m22 * dy;
+            let om = 1.0;
+            let nsw = SLIP_SWEEPS;
+            for sweep in 0..nsw {
+                for (a, &q) in slist.iter().enumerate() {
+                    let c = cidx[q];
+                    let (tx, ty) = (pc[c], pc[nc + c]);
+                    let (vx, vy) = (tx - om * ssx[a] / d, ty - om * ssy[a] / d);
+                    let v = (vx * vx + vy * vy).sqrt();
+                    if v == 0.0 {
+                        continue;
+                    }
+                    self.dir_x[q] = vx / v;
+                    self.dir_y[q] = vy / v;
+                    let sc = if v > g[q] { g[q] / v } else { 1.0 };
+                    let (dx, dy) = (vx * sc - tx, vy * sc - ty);
+                    pc[c] = vx * sc;
+                    pc[nc + c] = vy * sc;
+                    // Only the nodes still to come in this sweep need it (S is recomputed from
+                    // scratch at the next pass).
+                    let a0 = if sweep + 1 < nsw { 0 } else { a + 1 };
+                    let r = a * ns + a0..a * ns + ns;
+                    let (bxx, bxy, byy) = (
+                        &sblock[r.clone()],
+                        &sblock[ns * ns + r.start..ns * ns + r.end],
+                        &sblock[2 * ns * ns + r.start..2 * ns * ns + r.end],
+                    );
+                    simd::block_axpy(&mut ssx[a0..], &mut ssy[a0..], bxx, bxy, byy, dx, dy);
                 }
             }
             let fixed_sets = to_stick.is_empty() && to_slip.is_empty();
@@ -870,6 +897,14 @@ impl Stepper {
     }
 }
 
+/// The (D11, D12, D22) parts of a gathered slip row over the `nc` contact nodes.
+#[inline]
+fn blocks(row: &[f64], nc: usize) -> [&[f64]; 3] {
+    let (a, rest) = row.split_at(nc);
+    let (b, c) = rest.split_at(nc);
+    [a, b, c]
+}
+
 /// An ordered set of nodes (the order of a factor's rows) with each node's position.
 #[derive(Debug, Clone)]
 struct NodeSet {
@@ -935,33 +970,6 @@ impl std::ops::Deref for NodeSet {
     type Target = [usize];
     fn deref(&self) -> &[usize] {
         &self.list
-    }
-}
-
-/// acc += s·u + t·v, by an AVX2+FMA build where `simd` (run-time detected) says the CPU has it.
-#[inline]
-fn axpy2(simd: bool, acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if simd {
-            // SAFETY: `simd` is the kernel's run-time detection of AVX2 and FMA.
-            return unsafe { axpy2_avx2(acc, s, u, t, v) };
-        }
-    }
-    let _ = simd;
-    axpy2_generic(acc, s, u, t, v);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn axpy2_avx2(acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
-    axpy2_generic(acc, s, u, t, v);
-}
-
-#[inline(always)]
-fn axpy2_generic(acc: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
-    for ((a, &x), &y) in acc.iter_mut().zip(u).zip(v) {
-        *a += s * x + t * y;
     }
 }
 
@@ -1138,47 +1146,4 @@ mod tests {
         let e = st.step(&k, &bad, NormalLoad::Force(1e3), &roll, 1e-9, 10, true);
         assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "h"));
     }
-}
-
-/// (Σ a·c, Σ b·c) in one pass over c (same dispatch as [`axpy2`]).
-#[inline]
-fn dot2_fast(simd: bool, a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if simd {
-            // SAFETY: `simd` is the kernel's run-time detection of AVX2 and FMA.
-            return unsafe { dot2_avx2(a, b, c) };
-        }
-    }
-    let _ = simd;
-    dot2_generic(a, b, c)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn dot2_avx2(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-    dot2_generic(a, b, c)
-}
-
-#[inline(always)]
-fn dot2_generic(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-    let n = a.len().min(b.len()).min(c.len());
-    let (a, b, c) = (&a[..n], &b[..n], &c[..n]);
-    let mut sa = [0.0f64; 8];
-    let mut sb = [0.0f64; 8];
-    let (ca, cb, cc) = (a.chunks_exact(8), b.chunks_exact(8), c.chunks_exact(8));
-    let (ra, rb, rc) = (ca.remainder(), cb.remainder(), cc.remainder());
-    for ((x, y), z) in ca.zip(cb).zip(cc) {
-        for k in 0..8 {
-            sa[k] += x[k] * z[k];
-            sb[k] += y[k] * z[k];
-        }
-    }
-    let mut ta = ((sa[0] + sa[4]) + (sa[1] + sa[5])) + ((sa[2] + sa[6]) + (sa[3] + sa[7]));
-    let mut tb = ((sb[0] + sb[4]) + (sb[1] + sb[5])) + ((sb[2] + sb[6]) + (sb[3] + sb[7]));
-    for ((x, y), z) in ra.iter().zip(rb).zip(rc) {
-        ta += x * z;
-        tb += y * z;
-    }
-    (ta, tb)
 }
