@@ -17,6 +17,9 @@ pub struct Cholesky {
     n: usize,
     cap: usize,
     l: Vec<f64>,
+    /// 1 / L_ii (the substitutions multiply: a division's latency would sit on their
+    /// dependency chain).
+    inv: Vec<f64>,
 }
 
 /// Pivot below this fraction of the diagonal entry: the matrix is (numerically) not positive
@@ -79,6 +82,7 @@ impl Cholesky {
             }
         }
         self.n = n;
+        self.inv = (0..n).map(|i| 1.0 / self.l[i * self.cap + i]).collect();
         true
     }
 
@@ -86,24 +90,22 @@ impl Cholesky {
     /// if the extended matrix is not numerically positive definite.
     pub fn push(&mut self, col: &[f64], diag: f64) -> bool {
         debug_assert_eq!(col.len(), self.n);
-        self.reserve(self.n + 1);
-        let n = self.n;
-        let cap = self.cap;
-        let (head, tail) = self.l.split_at_mut(n * cap);
-        let new = &mut tail[..n + 1];
-        let mut s = 0.0;
-        for j in 0..n {
-            let v =
-                (col[j] - simd::dot(&head[j * cap..j * cap + j], &new[..j])) / head[j * cap + j];
-            new[j] = v;
-            s += v * v;
-        }
+        // The new row is l = L⁻¹ a (the forward half of a solve), λ = √(α − lᵀl).
+        let mut new = col.to_vec();
+        self.forward(&mut new);
+        let s = simd::dot(&new, &new);
         let piv = diag - s;
         // (a NaN pivot is refused too)
         if !piv.is_finite() || piv <= PIVOT_FLOOR * diag.abs() {
             return false;
         }
-        new[n] = piv.sqrt();
+        let n = self.n;
+        self.reserve(n + 1);
+        let row = &mut self.l[n * self.cap..n * self.cap + n + 1];
+        row[..n].copy_from_slice(&new);
+        row[n] = piv.sqrt();
+        self.inv.truncate(n);
+        self.inv.push(1.0 / row[n]);
         self.n = n + 1;
         true
     }
@@ -137,6 +139,11 @@ impl Cholesky {
             self.l.copy_within(src + k + 1..src + i + 1, dst + k);
         }
         self.n = n - 1;
+        // Rows k.. moved up and had their diagonals rotated.
+        self.inv.truncate(k);
+        for i in k..self.n {
+            self.inv.push(1.0 / self.l[i * cap + i]);
+        }
     }
 
     /// Solve A x = b in place (b: n values): forward substitution by row dot products, back
@@ -152,20 +159,39 @@ impl Cholesky {
                 return unsafe { self.solve_avx2(b) };
             }
         }
-        self.solve_with(b, &Portable);
+        self.forward_with(b, &Portable);
+        self.backward_with(b, &Portable);
+    }
+
+    /// L y = b in place (b: n values).
+    fn forward(&self, b: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if simd::has_avx2_fma() {
+                // SAFETY: both features detected at run time just above.
+                return unsafe { self.forward_avx2(b) };
+            }
+        }
+        self.forward_with(b, &Portable);
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn solve_avx2(&self, b: &mut [f64]) {
-        self.solve_with(b, &Avx2);
+        self.forward_with(b, &Avx2);
+        self.backward_with(b, &Avx2);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn forward_avx2(&self, b: &mut [f64]) {
+        self.forward_with(b, &Avx2);
     }
 
     #[inline(always)]
-    fn solve_with(&self, b: &mut [f64], k: &impl Kernels) {
+    fn forward_with(&self, b: &mut [f64], k: &impl Kernels) {
         let n = self.n;
         let nb = n / 4 * 4;
-        // L y = b: blocks of four rows.
         for i0 in (0..nb).step_by(4) {
             let r = [
                 self.row(i0),
@@ -183,17 +209,23 @@ impl Cholesky {
                 for m in 0..a {
                     v -= r[a][i0 + m] * b[i0 + m];
                 }
-                b[i] = v / r[a][i];
+                b[i] = v * self.inv[i];
             }
         }
         for i in nb..n {
             let r = self.row(i);
-            b[i] = (b[i] - k.dot(&r[..i], &b[..i])) / r[i];
+            b[i] = (b[i] - k.dot(&r[..i], &b[..i])) * self.inv[i];
         }
-        // Lᵀ x = y: the trailing rows one by one, then blocks of four downwards.
+    }
+
+    /// Lᵀ x = y in place: the trailing rows one by one, then blocks of four downwards.
+    #[inline(always)]
+    fn backward_with(&self, b: &mut [f64], k: &impl Kernels) {
+        let n = self.n;
+        let nb = n / 4 * 4;
         for i in (nb..n).rev() {
             let r = self.row(i);
-            let xi = b[i] / r[i];
+            let xi = b[i] * self.inv[i];
             b[i] = xi;
             k.axpy(&mut b[..i], -xi, &r[..i]);
         }
@@ -206,7 +238,7 @@ impl Cholesky {
             ];
             for a in (0..4).rev() {
                 let i = i0 + a;
-                let xi = b[i] / r[a][i];
+                let xi = b[i] * self.inv[i];
                 b[i] = xi;
                 for m in 0..a {
                     b[i0 + m] -= r[a][i0 + m] * xi;
