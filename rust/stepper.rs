@@ -762,14 +762,16 @@ impl Stepper {
                 // (xx, xy, yy parts; symmetric, so it is also column a), contiguous for the
                 // update of the later nodes.
                 sblock.resize(3 * ns * ns, 0.0);
+                let ci: Vec<usize> = slist.iter().map(|&q| cidx[q]).collect();
+                let (b11, rest) = sblock.split_at_mut(ns * ns);
+                let (b12, b22) = rest.split_at_mut(ns * ns);
                 for (a, &qa) in slist.iter().enumerate() {
                     let [r11, r12, r22] = blocks(&rows[qa], nc);
-                    for (b, &qb) in slist.iter().enumerate() {
-                        let cb = cidx[qb];
-                        sblock[a * ns + b] = r11[cb];
-                        sblock[ns * ns + a * ns + b] = r12[cb];
-                        sblock[2 * ns * ns + a * ns + b] = r22[cb];
+                    let row = a * ns..a * ns + ns;
+                    for (dst, src) in [(&mut b11[row.clone()], r11), (&mut b12[row.clone()], r12)] {
+                        dst.iter_mut().zip(&ci).for_each(|(d, &c)| *d = src[c]);
                     }
+                    b22[row].iter_mut().zip(&ci).for_each(|(d, &c)| *d = r22[c]);
                 }
                 sblock_list.clone_from(&slist);
             }
