@@ -40,7 +40,13 @@ CORRUGATION = rc.Irregularity(wavelength_m=0.04, amplitude_m=10e-6)
 
 
 def _bench_size(
-    l_mm: float, loading: str, max_steps: int, budget_s: float, warmup_a: float, warmup_s: float
+    l_mm: float,
+    loading: str,
+    max_steps: int,
+    budget_s: float,
+    warmup_a: float,
+    warmup_s: float,
+    tol: float,
 ) -> dict[str, float]:
     hz = rc.hertz_for(GEO, MAT, normal_force_N=FORCE)
     l_e = l_mm * 1e-3
@@ -54,7 +60,7 @@ def _bench_size(
         return mesh.undeformed_distance(GEO, irr, k * l_e)
 
     # start-up: roll warmup_a·a (or until warmup_s) so the transient has mostly died out
-    roll = rc.TransientRolling(mesh, friction=MU)
+    roll = rc.TransientRolling(mesh, friction=MU, tol=tol)
     warm = math.ceil(warmup_a * hz.semi_axis_x_m / l_e)
     t_w = time.perf_counter()
     for k in range(1, warm + 1):
@@ -90,7 +96,7 @@ def _bench_size(
         k += 1
         h = h_at(k)
         t1 = time.perf_counter()
-        ns = kern.solve_normal(h, normal_force_N=FORCE, initial_pressure=p)
+        ns = kern.solve_normal(h, normal_force_N=FORCE, initial_pressure=p, tol=tol)
         ts = kern.solve_tangential(
             ns.pressure,
             creepage_x=XI,
@@ -99,6 +105,7 @@ def _bench_size(
             friction=MU,
             previous_tx=tx,
             previous_ty=ty,
+            tol=tol,
         )
         raw.append(time.perf_counter() - t1)
         p, tx, ty = ns.pressure, ts.traction_x, ts.traction_y
@@ -126,6 +133,12 @@ def main() -> None:
     ap.add_argument("--loadings", nargs="+", default=["smooth", "corrugated"])
     ap.add_argument("--warmup-a", type=float, default=3.0, help="start-up rolled, in units of a")
     ap.add_argument("--warmup-s", type=float, default=60.0, help="start-up time budget, s")
+    ap.add_argument(
+        "--tol",
+        type=float,
+        default=1e-10,
+        help="relative residual of both solvers (default: TransientRolling's)",
+    )
     args = ap.parse_args()
     print(f"railcorr contact benchmark — {datetime.now(UTC):%Y-%m-%d %H:%M} UTC")
     print(
@@ -135,10 +148,13 @@ def main() -> None:
     )
     for loading in args.loadings:
         rows = [
-            _bench_size(s, loading, args.steps, args.budget, args.warmup_a, args.warmup_s)
+            _bench_size(s, loading, args.steps, args.budget, args.warmup_a, args.warmup_s, args.tol)
             for s in args.sizes
         ]
-        print(f"\npaper case, {loading}: one warm-started transient step (normal + tangential)")
+        print(
+            f"\npaper case, {loading}, tol {args.tol:g}: one warm-started transient step "
+            "(normal + tangential)"
+        )
         print(
             f"{'l [mm]':>7} {'N':>6} {'set-up [ms]':>12} {'step [ms]':>10} {'iter. [ms]':>10} "
             f"{'py [µs]':>8} {'passes n/t':>11} {'steps':>6} {'warm-up':>8}  solver"

@@ -8,14 +8,14 @@
 //! update, Golub & Van Loan §6.5.4), then row and column k are dropped.
 //! Bulk factorisation (first step) is faer's blocked LLᵀ.
 //!
-//! Storage: row-major lower triangle in a square buffer of side `cap` (rows contiguous, so the
-//! forward substitution and the row form of the back substitution are contiguous dot/axpy).
+//! Storage: the lower triangle packed by rows (row i at i(i+1)/2, contiguous, so the forward
+//! substitution and the row form of the back substitution are contiguous dot/axpy, and the
+//! memory is n²/2 values, not the square of a capacity).
 use crate::simd;
 
 #[derive(Debug, Clone, Default)]
 pub struct Cholesky {
     n: usize,
-    cap: usize,
     l: Vec<f64>,
     /// 1 / L_ii (the substitutions multiply: a division's latency would sit on their
     /// dependency chain).
@@ -44,23 +44,15 @@ impl Cholesky {
         self.n = 0;
     }
 
-    fn reserve(&mut self, n: usize) {
-        if n <= self.cap {
-            return;
-        }
-        let cap = n.max(2 * self.cap).max(16);
-        let mut l = vec![0.0; cap * cap];
-        for i in 0..self.n {
-            l[i * cap..i * cap + i + 1]
-                .copy_from_slice(&self.l[i * self.cap..i * self.cap + i + 1]);
-        }
-        self.l = l;
-        self.cap = cap;
+    /// Offset of row i in the packed triangle.
+    #[inline]
+    fn off(i: usize) -> usize {
+        i * (i + 1) / 2
     }
 
     #[inline]
     fn row(&self, i: usize) -> &[f64] {
-        &self.l[i * self.cap..i * self.cap + i + 1]
+        &self.l[Self::off(i)..Self::off(i) + i + 1]
     }
 
     /// Factor the dense symmetric matrix `a` (row-major n × n) from scratch. False if it is not
@@ -75,14 +67,12 @@ impl Cholesky {
             return false;
         };
         let lf = llt.L();
-        self.reserve(n);
+        self.l.clear();
         for i in 0..n {
-            for j in 0..=i {
-                self.l[i * self.cap + j] = lf[(i, j)];
-            }
+            self.l.extend((0..=i).map(|j| lf[(i, j)]));
         }
         self.n = n;
-        self.inv = (0..n).map(|i| 1.0 / self.l[i * self.cap + i]).collect();
+        self.inv = (0..n).map(|i| 1.0 / self.row(i)[i]).collect();
         true
     }
 
@@ -100,12 +90,12 @@ impl Cholesky {
             return false;
         }
         let n = self.n;
-        self.reserve(n + 1);
-        let row = &mut self.l[n * self.cap..n * self.cap + n + 1];
-        row[..n].copy_from_slice(&new);
-        row[n] = piv.sqrt();
+        let lam = piv.sqrt();
+        self.l.truncate(Self::off(n));
+        self.l.extend_from_slice(&new);
+        self.l.push(lam);
         self.inv.truncate(n);
-        self.inv.push(1.0 / row[n]);
+        self.inv.push(1.0 / lam);
         self.n = n + 1;
         true
     }
@@ -114,35 +104,42 @@ impl Cholesky {
     pub fn remove(&mut self, k: usize) {
         let n = self.n;
         assert!(k < n, "Cholesky::remove: index {k} out of range {n}");
-        let cap = self.cap;
-        // x = L[k+1.., k]; rank-one update of the trailing block L[k+1.., k+1..].
-        let mut x: Vec<f64> = (k + 1..n).map(|i| self.l[i * cap + k]).collect();
-        let m = x.len();
+        // Rank-one update of the trailing block by the rotations that fold x = L[k+1.., k] into
+        // it, applied row by row (row a meets rotations 0..a, in order; rotation a is set by
+        // row a's diagonal and its x after them), so every access runs along a packed row.
+        let m = n - k - 1;
+        let (mut cs, mut sn) = (Vec::with_capacity(m), Vec::with_capacity(m));
         for a in 0..m {
             let ia = k + 1 + a;
-            let d = self.l[ia * cap + ia];
-            let r = d.hypot(x[a]);
-            let (c, s) = (r / d, x[a] / d);
-            self.l[ia * cap + ia] = r;
-            for (b, xb) in x.iter_mut().enumerate().skip(a + 1) {
-                let ib = k + 1 + b;
-                let v = (self.l[ib * cap + ia] + s * *xb) / c;
-                self.l[ib * cap + ia] = v;
-                *xb = c * *xb - s * v;
+            let o = Self::off(ia);
+            let r = &mut self.l[o..o + ia + 1];
+            let mut x = r[k];
+            for (b, (&c, &s)) in cs.iter().zip(&sn).enumerate() {
+                let col = k + 1 + b;
+                let v = (r[col] + s * x) / c;
+                r[col] = v;
+                x = c * x - s * v;
             }
+            let d = r[ia];
+            let h = d.hypot(x);
+            cs.push(h / d);
+            sn.push(x / d);
+            r[ia] = h;
         }
-        // Drop row k and column k (rows move up, their tails left), in increasing order.
+        // Drop row k and column k: row i > k becomes row i − 1 without its entry k (moved
+        // towards the front, in increasing order, so no source is overwritten before use).
         for i in k + 1..n {
-            let src = i * cap;
-            let dst = (i - 1) * cap;
+            let (src, dst) = (Self::off(i), Self::off(i - 1));
             self.l.copy_within(src..src + k, dst);
             self.l.copy_within(src + k + 1..src + i + 1, dst + k);
         }
         self.n = n - 1;
+        self.l.truncate(Self::off(self.n));
         // Rows k.. moved up and had their diagonals rotated.
         self.inv.truncate(k);
         for i in k..self.n {
-            self.inv.push(1.0 / self.l[i * cap + i]);
+            let d = self.row(i)[i];
+            self.inv.push(1.0 / d);
         }
     }
 
@@ -351,7 +348,7 @@ mod tests {
         let a = spd(n);
         let mut f = Cholesky::new();
         let mut set: Vec<usize> = Vec::new();
-        // Grow to 30 by appends (crossing the initial capacity), then mix removals and appends.
+        // Grow to 30 by appends, then mix removals (first, middle, last rows) and appends.
         for q in 0..30 {
             let col: Vec<f64> = set.iter().map(|&j| a[q * n + j]).collect();
             assert!(f.push(&col, a[q * n + q]));

@@ -690,9 +690,10 @@ class RollingStep:
 
 
 #: Largest potential area (nodes) for which ``TransientRolling(solver="auto")`` uses the
-#: active-set stepper: measured crossover between 1453 nodes (stepper 2.3–3.5× faster) and 6055
-#: (iterative 1.4× faster), docs/benchmarks.md.
-ACTIVE_SET_MAX_NODES = 3000
+#: active-set stepper. Measured (docs/benchmarks.md): the stepper is faster at every size tried,
+#: 6055 nodes included (0.36 s against ~1.1 s per step at tol 1e-6); the bound is its memory,
+#: ~0.1 GB at 6055 nodes (dense factors and slip rows grow as N²), ~0.2 GB at 8000.
+ACTIVE_SET_MAX_NODES = 8000
 
 
 class TransientRolling:
@@ -704,11 +705,10 @@ class TransientRolling:
     equal to the tolerance (docs/contact-kernel.md):
 
     * ``"active-set"``: the compiled stepper (``_core.TransientStepper``), which keeps the contact
-      and stick sets with Cholesky factors, so a step is a few direct solves (3.5–5× faster than
-      the iterative one up to ~1500 nodes);
+      and stick sets with Cholesky factors, so a step is a few direct solves (3–9× faster than
+      the iterative one, docs/benchmarks.md), with memory growing as N²;
     * ``"iterative"``: PK conjugate gradients + projected Gauss–Seidel, warm-started from the
-      previous step (O(N) memory; faster beyond ~4000 nodes, where the dense factors outgrow the
-      caches: 1.1 vs 1.5 s per step at 6055 nodes);
+      previous step (O(N) memory);
     * ``"auto"`` (default): active-set up to :data:`ACTIVE_SET_MAX_NODES` nodes, else iterative.
 
     ``compute_gap=False`` (active-set only) skips the gap at every node (one product per step;
