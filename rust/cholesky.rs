@@ -373,6 +373,33 @@ mod tests {
     }
 
     #[test]
+    fn blocked_substitutions_for_every_remainder() {
+        // Orders 1–13: no full block of four, one to three blocks, each with 0–3 trailing rows;
+        // grown by appends (the blocked forward substitution) and checked by solves.
+        let a = spd(13);
+        let mut f = Cholesky::new();
+        for m in 1..=13 {
+            let col: Vec<f64> = (0..m - 1).map(|j| a[(m - 1) * 13 + j]).collect();
+            assert!(f.push(&col, a[(m - 1) * 13 + m - 1]));
+            let idx: Vec<usize> = (0..m).collect();
+            check_solves(&f, &sub(&a, 13, &idx), m);
+        }
+        // The portable kernels give the same solution as the dispatched ones.
+        let b: Vec<f64> = (0..13).map(|i| (i as f64 * 0.3).cos()).collect();
+        let (mut x1, mut x2) = (b.clone(), b.clone());
+        f.solve(&mut x1);
+        f.forward_with(&mut x2, &Portable);
+        f.backward_with(&mut x2, &Portable);
+        for (u, v) in x1.iter().zip(&x2) {
+            assert!((u - v).abs() <= 1e-13 * u.abs().max(1.0), "{u} vs {v}");
+        }
+        // Removing the first row rotates every other row: still the factor of the rest.
+        f.remove(0);
+        let idx: Vec<usize> = (1..13).collect();
+        check_solves(&f, &sub(&a, 13, &idx), 12);
+    }
+
+    #[test]
     fn rejects_a_singular_extension() {
         let mut f = Cholesky::new();
         assert!(f.push(&[], 2.0));

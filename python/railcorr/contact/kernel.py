@@ -690,10 +690,12 @@ class RollingStep:
 
 
 #: Largest potential area (nodes) for which ``TransientRolling(solver="auto")`` uses the
-#: active-set stepper. Measured (docs/benchmarks.md): the stepper is faster at every size tried,
-#: 6055 nodes included (0.36 s against ~1.1 s per step at tol 1e-6); the bound is its memory,
-#: ~0.1 GB at 6055 nodes (dense factors and slip rows grow as N²), ~0.2 GB at 8000.
-ACTIVE_SET_MAX_NODES = 8000
+#: active-set stepper. Measured (docs/benchmarks.md): up to ~1500 nodes it is 3–7× faster in
+#: every state; at 4573–6055 nodes it is ~3× faster once rolling is steady (0.36 s against
+#: ~1.1 s per step at tol 1e-6) but slower in the start-up from rest (1.9–2.9 s against 1.1–1.7 s,
+#: the stick set then covering the patch: dense factors of ~4600 rows), and its memory grows as
+#: N² (~0.1 GB at 6055 nodes). Long runs on large areas may ask for ``solver="active-set"``.
+ACTIVE_SET_MAX_NODES = 3000
 
 
 class TransientRolling:
