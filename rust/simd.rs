@@ -41,19 +41,6 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     generic::dot(a, b)
 }
 
-/// (Σ a_k c_k, Σ b_k c_k) in one pass over c.
-#[inline]
-pub fn dot2(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            // SAFETY: as in `dot`.
-            return unsafe { dot2_avx2(a, b, c) };
-        }
-    }
-    generic::dot2(a, b, c)
-}
-
 /// y += s·x over the common length.
 #[inline]
 pub fn axpy(y: &mut [f64], s: f64, x: &[f64]) {
@@ -65,19 +52,6 @@ pub fn axpy(y: &mut [f64], s: f64, x: &[f64]) {
         }
     }
     generic::axpy(y, s, x)
-}
-
-/// y += s·u + t·v over the common length.
-#[inline]
-pub fn axpy2(y: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            // SAFETY: as in `dot`.
-            return unsafe { axpy2_avx2(y, s, u, t, v) };
-        }
-    }
-    generic::axpy2(y, s, u, t, v)
 }
 
 /// Four dot products against the same x (x read once): [r_k · x] over x's length (each r_k
@@ -247,40 +221,6 @@ pub unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
 /// The CPU must have AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub unsafe fn dot2_avx2(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-    let n = a.len().min(b.len()).min(c.len());
-    let (pa, pb, pc) = (a.as_ptr(), b.as_ptr(), c.as_ptr());
-    let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    let (mut b0, mut b1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    let mut i = 0;
-    while i + 8 <= n {
-        let c0 = _mm256_loadu_pd(pc.add(i));
-        let c1 = _mm256_loadu_pd(pc.add(i + 4));
-        a0 = _mm256_fmadd_pd(_mm256_loadu_pd(pa.add(i)), c0, a0);
-        b0 = _mm256_fmadd_pd(_mm256_loadu_pd(pb.add(i)), c0, b0);
-        a1 = _mm256_fmadd_pd(_mm256_loadu_pd(pa.add(i + 4)), c1, a1);
-        b1 = _mm256_fmadd_pd(_mm256_loadu_pd(pb.add(i + 4)), c1, b1);
-        i += 8;
-    }
-    if i + 4 <= n {
-        let c0 = _mm256_loadu_pd(pc.add(i));
-        a0 = _mm256_fmadd_pd(_mm256_loadu_pd(pa.add(i)), c0, a0);
-        b0 = _mm256_fmadd_pd(_mm256_loadu_pd(pb.add(i)), c0, b0);
-        i += 4;
-    }
-    if i < n {
-        let m = tail_mask(n - i);
-        let c0 = _mm256_maskload_pd(pc.add(i), m);
-        a1 = _mm256_fmadd_pd(_mm256_maskload_pd(pa.add(i), m), c0, a1);
-        b1 = _mm256_fmadd_pd(_mm256_maskload_pd(pb.add(i), m), c0, b1);
-    }
-    (hsum(_mm256_add_pd(a0, a1)), hsum(_mm256_add_pd(b0, b1)))
-}
-
-/// # Safety
-/// The CPU must have AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
 pub unsafe fn axpy_avx2(y: &mut [f64], s: f64, x: &[f64]) {
     let n = y.len().min(x.len());
     let (py, px) = (y.as_mut_ptr(), x.as_ptr());
@@ -310,38 +250,6 @@ pub unsafe fn axpy_avx2(y: &mut [f64], s: f64, x: &[f64]) {
             _mm256_maskload_pd(py.add(i), m),
         );
         _mm256_maskstore_pd(py.add(i), m, y0);
-    }
-}
-
-/// # Safety
-/// The CPU must have AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-pub unsafe fn axpy2_avx2(y: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
-    let n = y.len().min(u.len()).min(v.len());
-    let (py, pu, pv) = (y.as_mut_ptr(), u.as_ptr(), v.as_ptr());
-    let (sv, tv) = (_mm256_set1_pd(s), _mm256_set1_pd(t));
-    let mut i = 0;
-    while i + 4 <= n {
-        let acc = _mm256_fmadd_pd(sv, _mm256_loadu_pd(pu.add(i)), _mm256_loadu_pd(py.add(i)));
-        _mm256_storeu_pd(
-            py.add(i),
-            _mm256_fmadd_pd(tv, _mm256_loadu_pd(pv.add(i)), acc),
-        );
-        i += 4;
-    }
-    if i < n {
-        let m = tail_mask(n - i);
-        let acc = _mm256_fmadd_pd(
-            sv,
-            _mm256_maskload_pd(pu.add(i), m),
-            _mm256_maskload_pd(py.add(i), m),
-        );
-        _mm256_maskstore_pd(
-            py.add(i),
-            m,
-            _mm256_fmadd_pd(tv, _mm256_maskload_pd(pv.add(i), m), acc),
-        );
     }
 }
 
@@ -653,19 +561,9 @@ pub mod generic {
         t
     }
 
-    pub fn dot2(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-        (dot(a, c), dot(b, c))
-    }
-
     pub fn axpy(y: &mut [f64], s: f64, x: &[f64]) {
         for (yi, xi) in y.iter_mut().zip(x) {
             *yi += s * xi;
-        }
-    }
-
-    pub fn axpy2(y: &mut [f64], s: f64, u: &[f64], t: f64, v: &[f64]) {
-        for ((yi, ui), vi) in y.iter_mut().zip(u).zip(v) {
-            *yi += s * ui + t * vi;
         }
     }
 
@@ -763,9 +661,6 @@ mod tests {
             let (d, e) = (vec_of(n, 4.1), vec_of(n, 5.3));
             let scale = n as f64;
             assert!(close(dot(&a, &b), generic::dot(&a, &b), scale), "dot n={n}");
-            let (p, q) = dot2(&a, &b, &c);
-            let (pg, qg) = generic::dot2(&a, &b, &c);
-            assert!(close(p, pg, scale) && close(q, qg, scale), "dot2 n={n}");
             let r4 = [&a[..], &b[..], &c[..], &d[..]];
             let (f4, g4) = (dot4(r4, &e), generic::dot4(r4, &e));
             for k in 0..4 {
@@ -814,8 +709,8 @@ mod tests {
             let mut yg = y.clone();
             axpy(&mut y[..n], 0.37, &a);
             generic::axpy(&mut yg[..n], 0.37, &a);
-            axpy2(&mut y[..n], -1.3, &b, 0.9, &c);
-            generic::axpy2(&mut yg[..n], -1.3, &b, 0.9, &c);
+            axpy(&mut y[..n], -1.3, &b);
+            generic::axpy(&mut yg[..n], -1.3, &b);
             for k in 0..n + 3 {
                 assert!(close(y[k], yg[k], 1.0), "axpy n={n} k={k}");
             }
