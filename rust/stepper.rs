@@ -591,6 +591,16 @@ impl Stepper {
         // nodes.
         let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
         let nc = clist.len();
+        // Sweep order of the slip nodes: leading edge first (x descending), nodes of equal x
+        // from the centre line outwards. Measured (paper case, tol 1e-6): 6.3 tangential passes
+        // per step at l = 1 mm, 7.5 at 0.5 mm, against 7.4 and 9.6 in lattice-row order.
+        let mut sweep_order = clist.clone();
+        sweep_order.sort_by(|&a, &b| {
+            mesh.x[b]
+                .total_cmp(&mesh.x[a])
+                .then(mesh.y[a].abs().total_cmp(&mesh.y[b].abs()))
+                .then(a.cmp(&b))
+        });
         let mut cidx = vec![NONE; n];
         for (c, &q) in clist.iter().enumerate() {
             cidx[q] = c;
@@ -744,13 +754,13 @@ impl Stepper {
                 self.remember(&contact, &r, &bx, &by, &rsx, &rsy, &slip);
                 return Ok(r);
             }
-            // New slip directions: one projected Gauss–Seidel sweep over the slip nodes
-            // (leading edge first), S of the later nodes updated with each change. The Jacobi
+            // New slip directions: projected Gauss–Seidel sweeps over the slip nodes (leading
+            // edge first), S of the later nodes updated with each change. The Jacobi
             // form (all nodes from the same S) diverges once the slip zone is large, a node
             // being coupled to its neighbours as strongly as to itself; the sequential sweep
             // is the convergent block Gauss–Seidel of the convex problem, with the stick block
             // solved exactly by the factor.
-            let slist: Vec<usize> = clist.iter().rev().copied().filter(|&q| slip[q]).collect();
+            let slist: Vec<usize> = sweep_order.iter().copied().filter(|&q| slip[q]).collect();
             let before: Vec<f64> = slist
                 .iter()
                 .map(|&q| self.dir_x[q] * g[q])
