@@ -11,10 +11,11 @@
 //!   displacements being positive), each change an O(n²) update of the factor;
 //! * the stick set with the factor of the tangential 2×2-block matrix restricted to it. With the
 //!   slip tractions p_I = g_I e_I (g = μ p_z, e_I the slip direction), the stick tractions solve
-//!   D_St,St p_St = −b_St − D_St,Sl p_Sl (S = 0 in stick, b = W − u′ of eqs 8–9); the slip
-//!   shifts S_Sl then give the new directions e = −S/|S|, and nodes move between the sets when
-//!   their natural residual exceeds the tolerance (a stick traction outside its disc; a slip
-//!   node whose shift turned along its traction);
+//!   D_St,St p_St = −b_St − D_St,Sl p_Sl (S = 0 in stick, b = W − u′ of eqs 8–9); from the slip
+//!   shifts S_Sl, projected Gauss–Seidel sweeps over the slip nodes (leading edge first) turn
+//!   the directions, Anderson-accelerated, and nodes move between the sets when their natural
+//!   residual exceeds the tolerance (a stick traction outside its disc; a slip node whose
+//!   block update falls inside it);
 //! * the tangential displacement D p at the contact nodes: u′ of the next step at node I is the
 //!   displacement of the node one element ahead, (D p_prev)(x_I + l), read from it (computed
 //!   directly only where that node was outside the contact set).
@@ -49,8 +50,8 @@ pub const MAX_OUTER: usize = 40;
 /// History depth of the Anderson acceleration of the slip-direction sweeps.
 const ANDERSON_DEPTH: usize = 4;
 
-/// Gauss–Seidel sweeps over the slip nodes per pass (measured: 2 sweeps take 7.4 passes per
-/// step where one takes 9.1, for the paper case at 1 mm; more sweeps gain less than they cost,
+/// Gauss–Seidel sweeps over the slip nodes per pass (measured, paper case at 1 mm, tol 1e-6:
+/// 1 / 2 / 3 sweeps take 8.2 / 6.3 / 5.8 passes per step; the third costs more than it saves,
 /// the slow mode being the stick–slip coupling that only the stick solve corrects).
 const SLIP_SWEEPS: usize = 2;
 
@@ -789,13 +790,12 @@ impl Stepper {
             ssx.extend(slist.iter().map(|&q| sx[q]));
             ssy.clear();
             ssy.extend(slist.iter().map(|&q| sy[q]));
-            let om = 1.0;
             let nsw = SLIP_SWEEPS;
             for sweep in 0..nsw {
                 for (a, &q) in slist.iter().enumerate() {
                     let c = cidx[q];
                     let (tx, ty) = (pc[c], pc[nc + c]);
-                    let (vx, vy) = (tx - om * ssx[a] / d, ty - om * ssy[a] / d);
+                    let (vx, vy) = (tx - ssx[a] / d, ty - ssy[a] / d);
                     let v = (vx * vx + vy * vy).sqrt();
                     if v == 0.0 {
                         continue;
@@ -806,8 +806,8 @@ impl Stepper {
                     let (dx, dy) = (vx * sc - tx, vy * sc - ty);
                     pc[c] = vx * sc;
                     pc[nc + c] = vy * sc;
-                    // Only the nodes still to come in this sweep need it (S is recomputed from
-                    // scratch at the next pass).
+                    // S at every slip node for the next sweep; in the last one only at the
+                    // nodes still to come (S is recomputed from scratch at the next pass).
                     let a0 = if sweep + 1 < nsw { 0 } else { a + 1 };
                     let r = a * ns + a0..a * ns + ns;
                     let (bxx, bxy, byy) = (
