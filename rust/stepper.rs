@@ -102,6 +102,8 @@ pub struct Stepper {
     /// Gathered D rows of slip nodes against `row_clist` (kept while the contact set stays).
     rows: Vec<Vec<f64>>,
     row_clist: Vec<usize>,
+    /// All nodes in slip-sweep order (fixed by the mesh; see [`Stepper::new`]).
+    sweep_order: Vec<usize>,
     pub stats: StepStats,
 }
 
@@ -110,15 +112,27 @@ impl Stepper {
     pub fn new(k: &Kernel) -> Self {
         let mut s = Self::new_sized(k.mesh.n());
         s.kernel_id = kernel_id(k);
+        // Sweep order of the slip nodes: leading edge first (x descending), nodes of equal x
+        // from the centre line outwards. Measured (paper case, tol 1e-6): 6.3 tangential passes
+        // per step at l = 1 mm, 7.5 at 0.5 mm, against 7.4 and 9.6 in lattice-row order.
+        let m = &k.mesh;
+        s.sweep_order.sort_by(|&a, &b| {
+            m.x[b]
+                .total_cmp(&m.x[a])
+                .then(m.y[a].abs().total_cmp(&m.y[b].abs()))
+                .then(a.cmp(&b))
+        });
         s
     }
 
     /// Back to rest: zero tractions, no warm start (the factors are dropped; counters kept).
     pub fn reset(&mut self) {
         let (stats, id) = (self.stats, self.kernel_id);
+        let order = std::mem::take(&mut self.sweep_order);
         *self = Self::new_sized(self.n);
         self.stats = stats;
         self.kernel_id = id;
+        self.sweep_order = order;
     }
 
     fn new_sized(n: usize) -> Self {
@@ -142,6 +156,7 @@ impl Stepper {
             has_prev: false,
             rows: vec![Vec::new(); n],
             row_clist: Vec::new(),
+            sweep_order: (0..n).collect(),
             stats: StepStats::default(),
         }
     }
@@ -592,16 +607,12 @@ impl Stepper {
         // nodes.
         let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
         let nc = clist.len();
-        // Sweep order of the slip nodes: leading edge first (x descending), nodes of equal x
-        // from the centre line outwards. Measured (paper case, tol 1e-6): 6.3 tangential passes
-        // per step at l = 1 mm, 7.5 at 0.5 mm, against 7.4 and 9.6 in lattice-row order.
-        let mut sweep_order = clist.clone();
-        sweep_order.sort_by(|&a, &b| {
-            mesh.x[b]
-                .total_cmp(&mesh.x[a])
-                .then(mesh.y[a].abs().total_cmp(&mesh.y[b].abs()))
-                .then(a.cmp(&b))
-        });
+        let sweep_order: Vec<usize> = self
+            .sweep_order
+            .iter()
+            .copied()
+            .filter(|&q| contact[q])
+            .collect();
         let mut cidx = vec![NONE; n];
         for (c, &q) in clist.iter().enumerate() {
             cidx[q] = c;

@@ -427,6 +427,31 @@ class CyclicTrack:
         )
         return pad, pad - ballast
 
+    def _kinematics_points(
+        self,
+        positions_m: ArrayLike,
+        rails: ArrayLike,
+        forces_N: ArrayLike | None,
+        validate: bool,
+    ) -> tuple[FloatArray, NDArray[np.int64], FloatArray | None]:
+        """Positions (m), rail indices and optional point forces (N) of the kinematics calls,
+        checked when ``validate`` (errors name the field)."""
+        if validate:
+            x = _as_points("positions_m", positions_m, self.length_m)
+            r = np.atleast_1d(np.asarray(rails))
+            if r.shape != x.shape or not ((r == 0) | (r == 1)).all():
+                raise ConfigError("rails", f"one entry 0 or 1 per position, got {r.tolist()!r}")
+        else:
+            x = np.asarray(positions_m, dtype=float)
+            r = np.asarray(rails)
+        f = None
+        if forces_N is not None:
+            f = np.atleast_1d(np.asarray(forces_N, dtype=float))
+            if validate and (f.shape != x.shape or not np.isfinite(f).all()):
+                raise ConfigError("forces_N", f"one finite force per position, got {f!r}")
+        # An integer index, never a boolean mask (rails=[False, True] must read rails 0 and 1).
+        return x, r.astype(np.int64), f
+
     def rail_kinematics(
         self,
         y: FloatArray,
@@ -445,23 +470,9 @@ class CyclicTrack:
         :meth:`rail_kinematics_reference` (numpy) to round-off; ``validate=False`` as in
         :meth:`rhs` (the compiled code still checks positions, rails and forces).
         """
-        if validate:
-            x = _as_points("positions_m", positions_m, self.length_m)
-            r = np.atleast_1d(np.asarray(rails))
-            if r.shape != x.shape or not ((r == 0) | (r == 1)).all():
-                raise ConfigError("rails", f"one entry 0 or 1 per position, got {r.tolist()!r}")
-            f = None
-            if forces_N is not None:
-                f = np.atleast_1d(np.asarray(forces_N, dtype=float))
-                if f.shape != x.shape or not np.isfinite(f).all():
-                    raise ConfigError("forces_N", f"one finite force per position, got {f!r}")
-        else:
-            x = np.asarray(positions_m, dtype=float)
-            r = np.asarray(rails)
-            f = None if forces_N is None else np.asarray(forces_N, dtype=float)
-        # An integer index, never a boolean mask (rails=[False, True] must read rails 0 and 1).
+        x, r, f = self._kinematics_points(positions_m, rails, forces_N, validate)
         w, wd, psi, psid = self._operator.rail_kinematics(
-            np.ascontiguousarray(y, dtype=float), x, r.astype(np.int64), f
+            np.ascontiguousarray(y, dtype=float), x, r, f
         )
         return RailKinematics(w_m=w, w_dot_m_s=wd, psi_rad=psi, psi_dot_rad_s=psid)
 
@@ -475,25 +486,14 @@ class CyclicTrack:
         validate: bool = True,
     ) -> RailKinematics:
         """The numpy implementation of :meth:`rail_kinematics` (tests and benchmarks)."""
-        if validate:
-            x = _as_points("positions_m", positions_m, self.length_m)
-            r = np.atleast_1d(np.asarray(rails))
-            if r.shape != x.shape or not ((r == 0) | (r == 1)).all():
-                raise ConfigError("rails", f"one entry 0 or 1 per position, got {r.tolist()!r}")
-        else:
-            x = np.asarray(positions_m, dtype=float)
-            r = np.asarray(rails)
-        # An integer index, never a boolean mask (rails=[False, True] must read rails 0 and 1).
-        r = r.astype(np.int64)
+        x, r, forces = self._kinematics_points(positions_m, rails, forces_N, validate)
         lay = self.layout
         q = lay.rail_q(y)[r]
         qd = lay.rail_q_dot(y)[r]
         w_shape, psi_shape = self.modes.shapes(x)
         w = (w_shape * q).sum(axis=1)
         if self.static_correction:
-            f = np.zeros(x.shape) if forces_N is None else np.asarray(forces_N, dtype=float)
-            if validate and (f.shape != x.shape or not np.isfinite(f).all()):
-                raise ConfigError("forces_N", f"one finite force per position, got {f!r}")
+            f = np.zeros(x.shape) if forces is None else forces
             nd, nq = lay.n_dof, lay.n_q
             yy = y.reshape(2, nd)
             rail_at_seat = (yy[:, :nq].reshape(4, -1) @ self._phi_seat_t).reshape(2, -1)
