@@ -102,29 +102,95 @@ impl Cholesky {
 
     /// Remove row/column `k` (0-based); the remaining order is kept.
     pub fn remove(&mut self, k: usize) {
+        assert!(
+            k < self.n,
+            "Cholesky::remove: index {k} out of range {}",
+            self.n
+        );
+        #[cfg(target_arch = "x86_64")]
+        {
+            if simd::has_avx2_fma() {
+                // SAFETY: both features detected at run time just above.
+                return unsafe { self.remove_avx2(k) };
+            }
+        }
+        self.remove_with(k, &Portable);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn remove_avx2(&mut self, k: usize) {
+        self.remove_with(k, &Avx2);
+    }
+
+    #[inline(always)]
+    fn remove_with(&mut self, k: usize, kn: &impl Kernels) {
         let n = self.n;
-        assert!(k < n, "Cholesky::remove: index {k} out of range {n}");
         // Rank-one update of the trailing block by the rotations that fold x = L[k+1.., k] into
         // it, applied row by row (row a meets rotations 0..a, in order; rotation a is set by
         // row a's diagonal and its x after them), so every access runs along a packed row.
         let m = n - k - 1;
-        let (mut cs, mut sn) = (Vec::with_capacity(m), Vec::with_capacity(m));
-        for a in 0..m {
-            let ia = k + 1 + a;
-            let o = Self::off(ia);
-            let r = &mut self.l[o..o + ia + 1];
-            let mut x = r[k];
-            for (b, (&c, &s)) in cs.iter().zip(&sn).enumerate() {
-                let col = k + 1 + b;
-                let v = (r[col] + s * x) / c;
-                r[col] = v;
-                x = c * x - s * v;
+        // Rotation b (set by trailing row b): 1/c_b, s_b and s_b/c_b. With c² − s² = 1 the
+        // update of an entry r is v = (r + s·x)/c, x ← (x − s·r)/c, so x's dependency chain
+        // is one fused multiply-add per entry (no division); ROWS trailing rows go through
+        // the rotations together, their chains independent, to hide that latency.
+        let mut ic: Vec<f64> = Vec::with_capacity(m);
+        let mut sn: Vec<f64> = Vec::with_capacity(m);
+        let mut sic: Vec<f64> = Vec::with_capacity(m);
+        const ROWS: usize = 4;
+        let mut a0 = 0;
+        while a0 < m {
+            let nr = ROWS.min(m - a0);
+            let mut off = [0usize; ROWS];
+            let mut x = [0.0; ROWS];
+            for i in 0..nr {
+                off[i] = Self::off(k + 1 + a0 + i);
+                x[i] = self.l[off[i] + k];
             }
-            let d = r[ia];
-            let h = d.hypot(x);
-            cs.push(h / d);
-            sn.push(x / d);
-            r[ia] = h;
+            // Rotations 0..a0, known before the block: its rows in lockstep.
+            if nr == ROWS {
+                for b in 0..a0 {
+                    let col = k + 1 + b;
+                    let (ib, s, si) = (ic[b], sn[b], sic[b]);
+                    for i in 0..ROWS {
+                        let r = self.l[off[i] + col];
+                        self.l[off[i] + col] = kn.fma(s, x[i], r) * ib;
+                        x[i] = kn.fma(ib, x[i], -(si * r));
+                    }
+                }
+            } else {
+                for b in 0..a0 {
+                    let col = k + 1 + b;
+                    let (ib, s, si) = (ic[b], sn[b], sic[b]);
+                    for i in 0..nr {
+                        let r = self.l[off[i] + col];
+                        self.l[off[i] + col] = kn.fma(s, x[i], r) * ib;
+                        x[i] = kn.fma(ib, x[i], -(si * r));
+                    }
+                }
+            }
+            // Within the block, in order: row a takes the rotations of the block's earlier
+            // rows, then sets its own from its diagonal.
+            for i in 0..nr {
+                let a = a0 + i;
+                let o = off[i];
+                let mut xi = x[i];
+                for b in a0..a {
+                    let col = k + 1 + b;
+                    let r = self.l[o + col];
+                    self.l[o + col] = kn.fma(sn[b], xi, r) * ic[b];
+                    xi = kn.fma(ic[b], xi, -(sic[b] * r));
+                }
+                let ia = k + 1 + a;
+                let d = self.l[o + ia];
+                let h = d.hypot(xi);
+                let (c, s) = (h / d, xi / d);
+                ic.push(1.0 / c);
+                sn.push(s);
+                sic.push(s / c);
+                self.l[o + ia] = h;
+            }
+            a0 += nr;
         }
         // Drop row k and column k: row i > k becomes row i − 1 without its entry k (moved
         // towards the front, in increasing order, so no source is overwritten before use).
@@ -258,6 +324,9 @@ trait Kernels {
     fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4];
     fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]);
     fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]);
+    /// a·b + c (one instruction with FMA; two roundings in the portable version, whose
+    /// `mul_add` would be a slow library call without the instruction).
+    fn fma(&self, a: f64, b: f64, c: f64) -> f64;
 }
 
 struct Portable;
@@ -274,6 +343,9 @@ impl Kernels for Portable {
     }
     fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
         simd::generic::axpy4(y, s, r)
+    }
+    fn fma(&self, a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
     }
 }
 
@@ -302,6 +374,11 @@ impl Kernels for Avx2 {
     fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
         // SAFETY: as above.
         unsafe { simd::axpy4_avx2(y, s, r) }
+    }
+    #[inline(always)]
+    fn fma(&self, a: f64, b: f64, c: f64) -> f64 {
+        // Inlined into a `target_feature(enable = "fma")` function: one vfmadd.
+        a.mul_add(b, c)
     }
 }
 
@@ -370,6 +447,36 @@ mod tests {
         let mut g = Cholesky::new();
         assert!(g.factor(&s, set.len()));
         check_solves(&g, &s, set.len());
+    }
+
+    #[test]
+    fn removal_at_every_position_equals_the_factor_of_the_reduced_matrix() {
+        // Every trailing-row count 0..n−1 (so every remainder of the row blocks); the factor
+        // is unique, so its entries must equal those of the direct factor.
+        let n = 14;
+        let a = spd(n);
+        for k in 0..n {
+            let mut g = Cholesky::new();
+            let set: Vec<usize> = (0..n).filter(|&q| q != k).collect();
+            assert!(g.factor(&sub(&a, n, &set), n - 1));
+            // The dispatched (AVX2 where present) and the portable kernels.
+            for portable in [false, true] {
+                let mut f = Cholesky::new();
+                assert!(f.factor(&a, n));
+                if portable {
+                    f.remove_with(k, &Portable);
+                } else {
+                    f.remove(k);
+                }
+                let scale = f.l.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (u, v) in f.l.iter().zip(&g.l) {
+                    assert!((u - v).abs() <= 1e-13 * scale, "k {k}: {u} vs {v}");
+                }
+                for (u, v) in f.inv.iter().zip(&g.inv) {
+                    assert!((u - v).abs() <= 1e-12 * v.abs(), "k {k}: 1/L_ii {u} vs {v}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -27,6 +27,7 @@
 use crate::cholesky::Cholesky;
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
 use crate::influence::{apply_at, apply_tangential_at, Block, Segments};
+use crate::mesh::NEIGHBOURS;
 use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
 use crate::simd;
 use crate::tangential::{
@@ -561,7 +562,7 @@ impl Stepper {
             return Ok(r);
         }
         // Sets for the new contact set: stick and slip nodes that stay keep their status (a
-        // slip node its direction); nodes new to the contact start in stick.
+        // slip node its direction); nodes new to the contact start in stick or slip (below).
         let leaving: Vec<usize> = self.sset.iter().copied().filter(|&q| !contact[q]).collect();
         for q in leaving.into_iter().rev() {
             self.stick_remove(q);
@@ -583,6 +584,33 @@ impl Stepper {
                 entering.push(q);
             }
         }
+        // Nodes new to the contact next to a slip node start in slip, in the mean direction of
+        // their slip neighbours (they enter at the side and trailing edges, where the patch
+        // slides; in stick they would be moved over after a pass, with two factor updates:
+        // 6.35 -> 5.95 passes and 5.6 -> 3.7 factor updates per step at l = 1 mm on the
+        // corrugated rail). Decided against the slip set carried over, so independent of the
+        // node order.
+        let seeded: Vec<(usize, f64, f64)> = entering
+            .iter()
+            .filter_map(|&q| {
+                let (i, j) = mesh.index[q];
+                let (mut dx, mut dy) = (0.0, 0.0);
+                for (di, dj) in NEIGHBOURS {
+                    if let Some(nb) = mesh.node_at(i + di, j + dj).filter(|&nb| slip[nb]) {
+                        dx += self.dir_x[nb];
+                        dy += self.dir_y[nb];
+                    }
+                }
+                let m = dx.hypot(dy);
+                (m > 0.0).then(|| (q, dx / m, dy / m))
+            })
+            .collect();
+        for &(q, dx, dy) in &seeded {
+            slip[q] = true;
+            self.dir_x[q] = dx;
+            self.dir_y[q] = dy;
+        }
+        entering.retain(|&q| !slip[q]);
         if self.sset.is_empty() && entering.len() > 8 {
             let mut stick = vec![false; n];
             for &q in &entering {
