@@ -103,6 +103,11 @@ pub struct Stepper {
     /// Gathered D rows of slip nodes against `row_clist` (kept while the contact set stays).
     rows: Vec<Vec<f64>>,
     row_clist: Vec<usize>,
+    /// The slip–slip blocks (D11, D12, D22) of `sblock_list` (slip nodes in sweep order).
+    sblock: Vec<f64>,
+    sblock_list: Vec<usize>,
+    /// n-sized index scratch (all `usize::MAX` between uses).
+    scratch: Vec<usize>,
     /// All nodes in slip-sweep order (fixed by the mesh; see [`Stepper::new`]).
     sweep_order: Vec<usize>,
     pub stats: StepStats,
@@ -156,6 +161,9 @@ impl Stepper {
             prev_contact: vec![false; n],
             has_prev: false,
             rows: vec![Vec::new(); n],
+            sblock: Vec::new(),
+            sblock_list: Vec::new(),
+            scratch: vec![usize::MAX; n],
             row_clist: Vec::new(),
             sweep_order: (0..n).collect(),
             stats: StepStats::default(),
@@ -649,7 +657,36 @@ impl Stepper {
             self.rows = vec![Vec::new(); n];
         }
         if self.row_clist != clist {
-            self.rows.iter_mut().for_each(Vec::clear);
+            // The rows of the slip nodes are carried to the new contact set: the entries of
+            // the contact nodes in both are copied in runs, those of the new ones looked up;
+            // the other rows are dropped (gathered again when needed).
+            let old = std::mem::take(&mut self.row_clist);
+            let pos = positions(&old, &clist, &mut self.scratch);
+            let (cruns, cfresh) = shared_runs(&pos);
+            let ono = old.len();
+            let tabs = [Block::B11, Block::B12, Block::B22];
+            for q in 0..n {
+                if self.rows[q].is_empty() {
+                    continue;
+                }
+                let orow = std::mem::take(&mut self.rows[q]);
+                if !slip[q] {
+                    continue;
+                }
+                let (i, j) = mesh.index[q];
+                let mut r = vec![0.0; 3 * nc];
+                for (blk, &tab) in tabs.iter().enumerate() {
+                    let (dst, src) = (&mut r[blk * nc..][..nc], &orow[blk * ono..][..ono]);
+                    for &(c0, o0, len) in &cruns {
+                        dst[c0..c0 + len].copy_from_slice(&src[o0..o0 + len]);
+                    }
+                    for &c in &cfresh {
+                        let (ib, jb) = mesh.index[clist[c]];
+                        dst[c] = k.tables.get(tab, i - ib, j - jb);
+                    }
+                }
+                self.rows[q] = r;
+            }
             self.row_clist.clone_from(&clist);
         }
         let mut runs: Vec<(usize, usize, i64, i64)> = Vec::new();
@@ -687,7 +724,6 @@ impl Stepper {
         // residual grows (the map is only locally smooth).
         let mut anderson: Option<(Vec<usize>, Anderson)> = None;
         let mut last_residual = f64::INFINITY;
-        let (mut sblock, mut sblock_list) = (Vec::<f64>::new(), Vec::<usize>::new());
         let (mut ssx, mut ssy) = (Vec::<f64>::new(), Vec::<f64>::new());
         for pass in 1..=MAX_OUTER {
             self.stats.tangential_passes += 1;
@@ -807,24 +843,23 @@ impl Stepper {
                 .chain(slist.iter().map(|&q| self.dir_y[q] * g[q]))
                 .collect();
             let ns = slist.len();
-            if sblock_list != slist {
+            if self.sblock_list != slist {
                 // The slip–slip block in sweep order: row a holds D(a, b) for every slip node b
                 // (xx, xy, yy parts; symmetric, so it is also column a), contiguous for the
-                // update of the later nodes.
-                sblock.resize(3 * ns * ns, 0.0);
-                let ci: Vec<usize> = slist.iter().map(|&q| cidx[q]).collect();
-                let (b11, rest) = sblock.split_at_mut(ns * ns);
-                let (b12, b22) = rest.split_at_mut(ns * ns);
-                for (a, &qa) in slist.iter().enumerate() {
-                    let [r11, r12, r22] = blocks(&rows[qa], nc);
-                    let row = a * ns..a * ns + ns;
-                    for (dst, src) in [(&mut b11[row.clone()], r11), (&mut b12[row.clone()], r12)] {
-                        dst.iter_mut().zip(&ci).for_each(|(d, &c)| *d = src[c]);
-                    }
-                    b22[row].iter_mut().zip(&ci).for_each(|(d, &c)| *d = r22[c]);
-                }
-                sblock_list.clone_from(&slist);
+                // update of the later nodes. Rebuilt from the previous one (of this or the last
+                // step: its entries depend on the node pair only): both lists are subsequences
+                // of the sweep order, so the pairs they share lie in runs copied whole, and only
+                // the entries of nodes new to the list are gathered from their rows.
+                self.sblock = merge_slip_block(
+                    &self.sblock,
+                    &self.sblock_list,
+                    &slist,
+                    &mut self.scratch,
+                    |a, b, blk| rows[a][blk * nc + cidx[b]],
+                );
+                self.sblock_list.clone_from(&slist);
             }
+            let sblock = &self.sblock;
             ssx.clear();
             ssx.extend(slist.iter().map(|&q| sx[q]));
             ssy.clear();
@@ -946,6 +981,77 @@ impl Stepper {
         self.remember(contact, &r, bx, by, &r.sx.clone(), &r.sy.clone(), &slip);
         Ok(r)
     }
+}
+
+/// Position in `old` of each node of `new` (`usize::MAX`: not in `old`). `at` is an n-sized
+/// scratch, all `usize::MAX` on entry and on return.
+fn positions(old: &[usize], new: &[usize], at: &mut [usize]) -> Vec<usize> {
+    for (o, &q) in old.iter().enumerate() {
+        at[q] = o;
+    }
+    let pos = new.iter().map(|&q| at[q]).collect();
+    for &q in old {
+        at[q] = usize::MAX;
+    }
+    pos
+}
+
+/// From the positions of [`positions`]: runs (new start, old start, length) of entries that
+/// are consecutive in both lists, and the new indices with no old entry.
+fn shared_runs(pos: &[usize]) -> (Vec<(usize, usize, usize)>, Vec<usize>) {
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    let mut fresh = Vec::new();
+    for (b, &pb) in pos.iter().enumerate() {
+        if pb == usize::MAX {
+            fresh.push(b);
+            continue;
+        }
+        match runs.last_mut() {
+            Some(r) if r.0 + r.2 == b && r.1 + r.2 == pb => r.2 += 1,
+            _ => runs.push((b, pb, 1)),
+        }
+    }
+    (runs, fresh)
+}
+
+/// The slip–slip block ([D11 | D12 | D22], each ns × ns row-major) of `new` from that of `old`:
+/// `old` and `new` are subsequences of one order, so the entries of the node pairs in both are
+/// copied in runs; those with a node new to the list come from `entry(qa, qb, block)`.
+/// (Correct for any two lists; the runs are long when both follow one order, as here.)
+fn merge_slip_block(
+    old_block: &[f64],
+    old: &[usize],
+    new: &[usize],
+    at: &mut [usize],
+    entry: impl Fn(usize, usize, usize) -> f64,
+) -> Vec<f64> {
+    let (no, ns) = (old.len(), new.len());
+    let pos = positions(old, new, at);
+    let (runs, fresh) = shared_runs(&pos);
+    let mut out = vec![0.0; 3 * ns * ns];
+    for blk in 0..3 {
+        let (src, dst) = (
+            &old_block[blk * no * no..(blk + 1) * no * no],
+            &mut out[blk * ns * ns..(blk + 1) * ns * ns],
+        );
+        for (a, &qa) in new.iter().enumerate() {
+            let row = &mut dst[a * ns..(a + 1) * ns];
+            if pos[a] == usize::MAX {
+                for (b, v) in row.iter_mut().enumerate() {
+                    *v = entry(qa, new[b], blk);
+                }
+                continue;
+            }
+            let srow = &src[pos[a] * no..(pos[a] + 1) * no];
+            for &(b0, o0, len) in &runs {
+                row[b0..b0 + len].copy_from_slice(&srow[o0..o0 + len]);
+            }
+            for &b in &fresh {
+                row[b] = entry(qa, new[b], blk);
+            }
+        }
+    }
+    out
 }
 
 /// The (D11, D12, D22) parts of a gathered slip row over the `nc` contact nodes.
