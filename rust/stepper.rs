@@ -665,12 +665,12 @@ impl Stepper {
             let (cruns, cfresh) = shared_runs(&pos);
             let ono = old.len();
             let tabs = [Block::B11, Block::B12, Block::B22];
-            for q in 0..n {
-                if self.rows[q].is_empty() {
+            for (q, (row, &sl)) in self.rows.iter_mut().zip(&slip).enumerate() {
+                if row.is_empty() {
                     continue;
                 }
-                let orow = std::mem::take(&mut self.rows[q]);
-                if !slip[q] {
+                let orow = std::mem::take(row);
+                if !sl {
                     continue;
                 }
                 let (i, j) = mesh.index[q];
@@ -685,7 +685,7 @@ impl Stepper {
                         dst[c] = k.tables.get(tab, i - ib, j - jb);
                     }
                 }
-                self.rows[q] = r;
+                *row = r;
             }
             self.row_clist.clone_from(&clist);
         }
