@@ -426,6 +426,92 @@ fn apply_with(
     s
 }
 
+/// [`apply_at`] for four field nodes at once: one sweep over each segment of `p` for all four
+/// (the gap checks of the normal problem visit a ring of ~N_c field nodes, each against the
+/// ~√N_c short row segments of the contact set: per-segment overhead, not arithmetic, was
+/// their cost).
+#[inline]
+pub fn apply_at4(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    ks: [usize; 4],
+    shift: i64,
+) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if tables.avx2_fma {
+            // SAFETY: `avx2_fma` is set only after run-time detection of both features.
+            return unsafe { apply4_avx2(mesh, tab, tables, segs, p, ks, shift) };
+        }
+    }
+    apply4_with(
+        mesh,
+        tab,
+        tables,
+        segs,
+        p,
+        ks,
+        shift,
+        crate::simd::generic::dot4,
+    )
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn apply4_avx2(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    ks: [usize; 4],
+    shift: i64,
+) -> [f64; 4] {
+    // SAFETY (closure): inside this function the features are enabled.
+    apply4_with(mesh, tab, tables, segs, p, ks, shift, |r, x| unsafe {
+        crate::simd::dot4_avx2(r, x)
+    })
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn apply4_with(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    ks: [usize; 4],
+    shift: i64,
+    dot4: impl Fn([&[f64]; 4], &[f64]) -> [f64; 4],
+) -> [f64; 4] {
+    let ij = ks.map(|k| mesh.index[k]);
+    let mut s = [0.0; 4];
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let (i0, j0) = (row.i0 + first as i64, row.j);
+        let b = ij.map(|(i, j)| tables.row_start(i, j, shift, i0, j0));
+        let d = dot4(
+            [
+                &tab[b[0]..b[0] + n],
+                &tab[b[1]..b[1] + n],
+                &tab[b[2]..b[2] + n],
+                &tab[b[3]..b[3] + n],
+            ],
+            &p[a..a + n],
+        );
+        for (acc, v) in s.iter_mut().zip(d) {
+            *acc += v;
+        }
+    }
+    s
+}
+
 /// Tangential (u_x, u_y) at field node `k` due to (p_x, p_y) on `segs` (blocks 11, 12, 22),
 /// one fused 2×2-block row product per lattice row.
 #[inline]
@@ -742,6 +828,49 @@ mod tests {
                     );
                     // D_IJ = D_JI: the entry at the opposite offset.
                     assert_eq!(v, t.get(*blk, -di, -dj));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn four_node_products_equal_the_single_node_ones_and_the_dense_sum() {
+        let mesh = Mesh::new(1e-3, 6e-3, 4e-3).unwrap();
+        let integ = Integrator::new(G, NU);
+        let mut t = Tables::new(&mesh, &integ);
+        let n = mesh.n();
+        // Loads on a ragged set (gaps inside the row segments carry p = 0).
+        let p: Vec<f64> = (0..n)
+            .map(|q| if q % 5 == 3 { 0.0 } else { 1.0 + ((q * 37) % 11) as f64 })
+            .collect();
+        let active: Vec<bool> = p.iter().map(|&v| v > 0.0).collect();
+        let segs = Segments::from_mask(&mesh, &active);
+        let dense: Vec<f64> = (0..n)
+            .map(|k| {
+                (0..n)
+                    .map(|q| {
+                        let (di, dj) = (
+                            mesh.index[k].0 - mesh.index[q].0,
+                            mesh.index[k].1 - mesh.index[q].1,
+                        );
+                        t.get(Block::B33, di, dj) * p[q]
+                    })
+                    .sum()
+            })
+            .collect();
+        let scale = dense[n / 2].abs();
+        for portable in [false, true] {
+            if portable {
+                t.avx2_fma = false;
+            }
+            let tab = &t.data[Block::B33 as usize];
+            // Groups with repeated nodes too (the last, padded group of a caller).
+            for ks in [[0, 1, 2, 3], [n - 1, 7, n / 2, 7], [5, 5, 5, 5]] {
+                let four = apply_at4(&mesh, tab, &t, &segs, &p, ks, 0);
+                for (v, &k) in four.iter().zip(&ks) {
+                    let one = apply_at(&mesh, tab, &t, &segs, &p, k, 0);
+                    assert!((v - one).abs() <= 1e-13 * scale, "node {k}: {v} vs {one}");
+                    assert!((v - dense[k]).abs() <= 1e-12 * scale, "node {k}: {v} vs dense");
                 }
             }
         }
