@@ -459,6 +459,25 @@ pub fn apply_at4(
     )
 }
 
+/// [`apply_at`] (shift 0) at each field node of `qs`, four per sweep over the segments ([`apply_at4`];
+/// the last group padded with its first node).
+pub fn apply_many(
+    mesh: &Mesh,
+    tab: &[f64],
+    tables: &Tables,
+    segs: &Segments,
+    p: &[f64],
+    qs: &[usize],
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(qs.len() + 3);
+    for g in qs.chunks(4) {
+        let ks = [0, 1, 2, 3].map(|i| g.get(i).copied().unwrap_or(g[0]));
+        out.extend(apply_at4(mesh, tab, tables, segs, p, ks, 0));
+    }
+    out.truncate(qs.len());
+    out
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
@@ -841,7 +860,13 @@ mod tests {
         let n = mesh.n();
         // Loads on a ragged set (gaps inside the row segments carry p = 0).
         let p: Vec<f64> = (0..n)
-            .map(|q| if q % 5 == 3 { 0.0 } else { 1.0 + ((q * 37) % 11) as f64 })
+            .map(|q| {
+                if q % 5 == 3 {
+                    0.0
+                } else {
+                    1.0 + ((q * 37) % 11) as f64
+                }
+            })
             .collect();
         let active: Vec<bool> = p.iter().map(|&v| v > 0.0).collect();
         let segs = Segments::from_mask(&mesh, &active);
@@ -870,7 +895,10 @@ mod tests {
                 for (v, &k) in four.iter().zip(&ks) {
                     let one = apply_at(&mesh, tab, &t, &segs, &p, k, 0);
                     assert!((v - one).abs() <= 1e-13 * scale, "node {k}: {v} vs {one}");
-                    assert!((v - dense[k]).abs() <= 1e-12 * scale, "node {k}: {v} vs dense");
+                    assert!(
+                        (v - dense[k]).abs() <= 1e-12 * scale,
+                        "node {k}: {v} vs dense"
+                    );
                 }
             }
         }

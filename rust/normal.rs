@@ -11,7 +11,7 @@
 //! itself (the natural residual of the complementarity problem in units of pressure): zero iff
 //! p ≥ 0, e ≥ 0 and p e = 0. The solver stops when r ≤ tol.
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
-use crate::influence::{apply_at, Block, Segments};
+use crate::influence::{apply_many, Block, Segments};
 use crate::Kernel;
 
 /// What is prescribed in the normal problem.
@@ -41,9 +41,8 @@ pub struct NormalResult {
 /// u = D33 p at every inner node, p non-zero only on `segs`.
 fn displacement(k: &Kernel, segs: &Segments, p: &[f64], u: &mut [f64]) {
     let tab = &k.tables.data[Block::B33 as usize];
-    for (q, uq) in u.iter_mut().enumerate() {
-        *uq = apply_at(&k.mesh, tab, &k.tables, segs, p, q, 0);
-    }
+    let all: Vec<usize> = (0..u.len()).collect();
+    u.copy_from_slice(&apply_many(&k.mesh, tab, &k.tables, segs, p, &all));
 }
 
 pub(crate) fn finish(
@@ -202,11 +201,13 @@ pub fn solve_normal(
         g_old = gg;
         let tab = &k.tables.data[Block::B33 as usize];
         let mut rbar = 0.0;
-        for q in 0..n {
-            if mask[q] {
-                r[q] = apply_at(&k.mesh, tab, &k.tables, &segs, &t, q, 0);
-                rbar += r[q];
-            }
+        let on: Vec<usize> = (0..n).filter(|&q| mask[q]).collect();
+        for (&q, v) in on
+            .iter()
+            .zip(apply_many(&k.mesh, tab, &k.tables, &segs, &t, &on))
+        {
+            r[q] = v;
+            rbar += v;
         }
         if force_ctrl {
             rbar /= nc as f64;

@@ -26,7 +26,7 @@
 //! back to those iterative solvers, warm-started, and the factors are rebuilt from their result.
 use crate::cholesky::Cholesky;
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
-use crate::influence::{apply_at4, apply_tangential_at, Block, Segments};
+use crate::influence::{apply_many, apply_tangential_at, Block, Segments};
 use crate::mesh::NEIGHBOURS;
 use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
 use crate::simd;
@@ -342,7 +342,11 @@ impl Stepper {
             let tab = &k.tables.data[Block::B33 as usize];
             let mut admit: Vec<(f64, usize)> = Vec::new();
             let candidates: Vec<usize> = (0..n).filter(|&q| !mask[q] && h[q] < delta).collect();
-            for (q, u) in candidates.iter().zip(products4(k, tab, &segs, &p, &candidates)) {
+            for (q, u) in
+                candidates
+                    .iter()
+                    .zip(apply_many(&k.mesh, tab, &k.tables, &segs, &p, &candidates))
+            {
                 let e = u + h[*q] - delta;
                 let r = (-e / dself).max(0.0) / pmax;
                 residual = residual.max(r);
@@ -402,7 +406,14 @@ impl Stepper {
         let tab = &k.tables.data[Block::B33 as usize];
         let open: Vec<usize> = (0..self.n).filter(|&q| !r.contact[q]).collect();
         let mut gap = vec![0.0; self.n];
-        for (&q, u) in open.iter().zip(products4(k, tab, &segs, &r.pressure, &open)) {
+        for (&q, u) in open.iter().zip(apply_many(
+            &k.mesh,
+            tab,
+            &k.tables,
+            &segs,
+            &r.pressure,
+            &open,
+        )) {
             gap[q] = u + h[q] - r.approach;
         }
         r.gap = gap;
@@ -976,18 +987,6 @@ impl Stepper {
         self.remember(contact, &r, bx, by, &r.sx.clone(), &r.sy.clone(), &slip);
         Ok(r)
     }
-}
-
-/// (D33 p)_q for the field nodes `qs` over the load segments `segs`, four nodes per sweep over
-/// the segments ([`apply_at4`]; the last group is padded with its first node).
-fn products4(k: &Kernel, tab: &[f64], segs: &Segments, p: &[f64], qs: &[usize]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(qs.len() + 3);
-    for g in qs.chunks(4) {
-        let ks = [0, 1, 2, 3].map(|i| g.get(i).copied().unwrap_or(g[0]));
-        out.extend(apply_at4(&k.mesh, tab, &k.tables, segs, p, ks, 0));
-    }
-    out.truncate(qs.len());
-    out
 }
 
 /// Position in `old` of each node of `new` (`usize::MAX`: not in `old`). `at` is an n-sized
