@@ -183,7 +183,8 @@ impl Cholesky {
                 }
                 let ia = k + 1 + a;
                 let d = self.l[o + ia];
-                let h = d.hypot(xi);
+                // (a factor's entries are far from overflow: no need for hypot's slow path)
+                let h = kn.fma(d, d, xi * xi).sqrt();
                 let (c, s) = (h / d, xi / d);
                 ic.push(1.0 / c);
                 sn.push(s);

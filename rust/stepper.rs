@@ -587,11 +587,10 @@ impl Stepper {
             if !contact[q] || self.sset.contains(q) {
                 continue;
             }
-            let m = self.tx[q].hypot(self.ty[q]);
             if self.has_prev
                 && self.prev_contact[q]
-                && m > 0.0
-                && self.dir_x[q].hypot(self.dir_y[q]) > 0.5
+                && (self.tx[q] != 0.0 || self.ty[q] != 0.0)
+                && self.dir_x[q] * self.dir_x[q] + self.dir_y[q] * self.dir_y[q] > 0.25
             {
                 slip[q] = true;
             } else {
