@@ -639,6 +639,7 @@ impl Stepper {
             }
         }
         let d = k.tables.get(Block::B11, 0, 0);
+        let inv_d = 1.0 / d;
         // Contact nodes in node order (index c); the rows of D of the slip nodes against them
         // are gathered (D11, D12, D22 over the contact nodes, as contiguous copies of the
         // lattice tables per run of a lattice row) and kept while the contact set stays the
@@ -808,7 +809,7 @@ impl Stepper {
             for &q in &slip_now {
                 let c = cidx[q];
                 let (tx, ty) = (pc[c], pc[nc + c]);
-                let (vx, vy) = (tx - sx[q] / d, ty - sy[q] / d);
+                let (vx, vy) = (tx - sx[q] * inv_d, ty - sy[q] * inv_d);
                 let v = (vx * vx + vy * vy).sqrt();
                 let sc = if v > g[q] { g[q] / v } else { 1.0 };
                 let r = ((vx * sc - tx).powi(2) + (vy * sc - ty).powi(2)).sqrt() / gmax;
@@ -874,14 +875,16 @@ impl Stepper {
                 for (a, &q) in slist.iter().enumerate() {
                     let c = cidx[q];
                     let (tx, ty) = (pc[c], pc[nc + c]);
-                    let (vx, vy) = (tx - ssx[a] / d, ty - ssy[a] / d);
+                    // (multiplications by reciprocals: this is the sweep's dependency chain)
+                    let (vx, vy) = (tx - ssx[a] * inv_d, ty - ssy[a] * inv_d);
                     let v = (vx * vx + vy * vy).sqrt();
                     if v == 0.0 {
                         continue;
                     }
-                    self.dir_x[q] = vx / v;
-                    self.dir_y[q] = vy / v;
-                    let sc = if v > g[q] { g[q] / v } else { 1.0 };
+                    let iv = 1.0 / v;
+                    self.dir_x[q] = vx * iv;
+                    self.dir_y[q] = vy * iv;
+                    let sc = if v > g[q] { g[q] * iv } else { 1.0 };
                     let (dx, dy) = (vx * sc - tx, vy * sc - ty);
                     pc[c] = vx * sc;
                     pc[nc + c] = vy * sc;
