@@ -191,23 +191,21 @@ impl Cholesky {
                 sic.push(s / c);
                 self.l[o + ia] = h;
             }
+            // Drop column k from the block's rows and move each up by one (row i > k becomes
+            // row i − 1), while they are in cache: in increasing order, so no source is
+            // overwritten before use (row i's new place is row i − 1's old one).
+            self.inv.truncate(k + a0);
+            for i in k + 1 + a0..k + 1 + a0 + nr {
+                let (src, dst) = (Self::off(i), Self::off(i - 1));
+                self.l.copy_within(src..src + k, dst);
+                self.l.copy_within(src + k + 1..src + i + 1, dst + k);
+                self.inv.push(1.0 / self.l[dst + i - 1]);
+            }
             a0 += nr;
-        }
-        // Drop row k and column k: row i > k becomes row i − 1 without its entry k (moved
-        // towards the front, in increasing order, so no source is overwritten before use).
-        for i in k + 1..n {
-            let (src, dst) = (Self::off(i), Self::off(i - 1));
-            self.l.copy_within(src..src + k, dst);
-            self.l.copy_within(src + k + 1..src + i + 1, dst + k);
         }
         self.n = n - 1;
         self.l.truncate(Self::off(self.n));
-        // Rows k.. moved up and had their diagonals rotated.
-        self.inv.truncate(k);
-        for i in k..self.n {
-            let d = self.row(i)[i];
-            self.inv.push(1.0 / d);
-        }
+        self.inv.truncate(self.n);
     }
 
     /// Solve A x = b in place (b: n values): forward substitution by row dot products, back
