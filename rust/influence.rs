@@ -351,85 +351,12 @@ impl Segments {
     }
 }
 
-/// (D_b p)_I for the field node `k`, summed over the load nodes in `segs`, shifted by `shift`:
-/// one contiguous dot product per lattice row (the tables are stored so that a row of load
-/// nodes is a contiguous run of coefficients).
-#[inline]
-pub fn apply_at(
-    mesh: &Mesh,
-    tab: &[f64],
-    tables: &Tables,
-    segs: &Segments,
-    p: &[f64],
-    k: usize,
-    shift: i64,
-) -> f64 {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if tables.avx2_fma {
-            // SAFETY: `avx2_fma` is set only after run-time detection of both features.
-            return unsafe { apply_avx2(mesh, tab, tables, segs, p, k, shift) };
-        }
-    }
-    apply_with(
-        mesh,
-        tab,
-        tables,
-        segs,
-        p,
-        k,
-        shift,
-        crate::simd::generic::dot,
-    )
-}
-
-/// One dispatch per field node, so that the per-row products inline (short rows: the call
-/// overhead would otherwise be a good part of the product).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn apply_avx2(
-    mesh: &Mesh,
-    tab: &[f64],
-    tables: &Tables,
-    segs: &Segments,
-    p: &[f64],
-    k: usize,
-    shift: i64,
-) -> f64 {
-    // SAFETY (closure): inside this function the features are enabled.
-    apply_with(mesh, tab, tables, segs, p, k, shift, |a, b| unsafe {
-        crate::simd::dot_avx2(a, b)
-    })
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn apply_with(
-    mesh: &Mesh,
-    tab: &[f64],
-    tables: &Tables,
-    segs: &Segments,
-    p: &[f64],
-    k: usize,
-    shift: i64,
-    dot: impl Fn(&[f64], &[f64]) -> f64,
-) -> f64 {
-    let (i, j) = mesh.index[k];
-    let mut s = 0.0;
-    for &(r, first, n) in &segs.segs {
-        let row = mesh.rows[r];
-        let a = row.start + first;
-        let b0 = tables.row_start(i, j, shift, row.i0 + first as i64, row.j);
-        s += dot(&tab[b0..b0 + n], &p[a..a + n]);
-    }
-    s
-}
-
-/// [`apply_at`] for four field nodes at once: one sweep over each segment of `p` for all four
-/// (the gap checks of the normal problem visit a ring of ~N_c field nodes, each against the
-/// ~√N_c short row segments of the contact set: per-segment overhead, not arithmetic, was
-/// their cost).
+/// (D_b p)_I at four field nodes `ks` (repeats allowed), summed over the load nodes in `segs`,
+/// shifted by `shift`: per lattice row of loads one contiguous dot product (the tables are stored
+/// so that a row of load nodes is a contiguous run of coefficients), one sweep over each segment
+/// of `p` for all four nodes (the gap checks of the normal problem visit a ring of ~N_c field
+/// nodes, each against the ~√N_c short row segments of the contact set: per-segment overhead,
+/// not arithmetic, was their cost when they were taken one node at a time).
 #[inline]
 pub fn apply_at4(
     mesh: &Mesh,
@@ -459,8 +386,8 @@ pub fn apply_at4(
     )
 }
 
-/// [`apply_at`] (shift 0) at each field node of `qs`, four per sweep over the segments ([`apply_at4`];
-/// the last group padded with its first node).
+/// (D_b p)_I (shift 0) at each field node of `qs`, four per sweep over the segments
+/// ([`apply_at4`]; the last group padded with its first node).
 pub fn apply_many(
     mesh: &Mesh,
     tab: &[f64],
@@ -853,7 +780,7 @@ mod tests {
     }
 
     #[test]
-    fn four_node_products_equal_the_single_node_ones_and_the_dense_sum() {
+    fn four_node_products_equal_the_dense_sum() {
         let mesh = Mesh::new(1e-3, 6e-3, 4e-3).unwrap();
         let integ = Integrator::new(G, NU);
         let mut t = Tables::new(&mesh, &integ);
@@ -893,13 +820,14 @@ mod tests {
             for ks in [[0, 1, 2, 3], [n - 1, 7, n / 2, 7], [5, 5, 5, 5]] {
                 let four = apply_at4(&mesh, tab, &t, &segs, &p, ks, 0);
                 for (v, &k) in four.iter().zip(&ks) {
-                    let one = apply_at(&mesh, tab, &t, &segs, &p, k, 0);
-                    assert!((v - one).abs() <= 1e-13 * scale, "node {k}: {v} vs {one}");
                     assert!(
                         (v - dense[k]).abs() <= 1e-12 * scale,
                         "node {k}: {v} vs dense"
                     );
                 }
+                // The grouped form, with a padded last group.
+                let many = apply_many(&mesh, tab, &t, &segs, &p, &ks[..3]);
+                assert_eq!(&many[..], &four[..3]);
             }
         }
     }
