@@ -147,7 +147,8 @@ impl Cholesky {
                 off[i] = Self::off(k + 1 + a0 + i);
                 x[i] = self.l[off[i] + k];
             }
-            // Rotations 0..a0, known before the block: its rows in lockstep.
+            // Rotations 0..a0, known before the block: its rows in lockstep (the same loop
+            // twice: with the constant trip count the four chains stay in registers).
             if nr == ROWS {
                 for b in 0..a0 {
                     let col = k + 1 + b;

@@ -100,7 +100,7 @@ pub struct Stepper {
     uy: Vec<f64>,
     prev_contact: Vec<bool>,
     has_prev: bool,
-    /// Gathered D rows of slip nodes against `row_clist` (kept while the contact set stays).
+    /// Gathered D rows of slip nodes against `row_clist` (carried across its changes).
     rows: Vec<Vec<f64>>,
     row_clist: Vec<usize>,
     /// The slip–slip blocks (D11, D12, D22) of `sblock_list` (slip nodes in sweep order).
@@ -600,7 +600,7 @@ impl Stepper {
         // Nodes new to the contact next to a slip node start in slip, in the mean direction of
         // their slip neighbours (they enter at the side and trailing edges, where the patch
         // slides; in stick they would be moved over after a pass, with two factor updates:
-        // 6.35 -> 5.95 passes and 5.6 -> 3.7 factor updates per step at l = 1 mm on the
+        // 6.35 -> 5.92 passes and 5.6 -> 3.7 factor updates per step at l = 1 mm on the
         // corrugated rail). Decided against the slip set carried over, so independent of the
         // node order.
         let seeded: Vec<(usize, f64, f64)> = entering
@@ -642,8 +642,8 @@ impl Stepper {
         let inv_d = 1.0 / d;
         // Contact nodes in node order (index c); the rows of D of the slip nodes against them
         // are gathered (D11, D12, D22 over the contact nodes, as contiguous copies of the
-        // lattice tables per run of a lattice row) and kept while the contact set stays the
-        // same: both products of a pass are then dense 2×2-block row products,
+        // lattice tables per run of a lattice row) and carried across changes of the contact
+        // set (below): both products of a pass are then dense 2×2-block row products,
         // S_Sl = b + D_Sl,C p and, by symmetry, D_St,Sl p_Sl = Σ_Sl D_C,I p_I restricted to the
         // stick columns, two slip rows at a time. p is held as [p_x | p_y] over the contact
         // nodes.
