@@ -399,6 +399,10 @@ def test_transient_solver_choice() -> None:
     assert b.step_count == 0
     auto = rc.TransientRolling(mesh, friction=0.35)
     assert mesh.n_nodes <= rc.ACTIVE_SET_MAX_NODES and auto.solver == "active-set"
+    hz = rc.hertz_for(PAPER, MAT, normal_force_N=100e3)
+    big = rc.ContactMesh(rc.PotentialArea.from_hertz(0.25e-3, hz, 1.6), MAT)
+    assert big.n_nodes > rc.ACTIVE_SET_MAX_NODES
+    assert rc.TransientRolling(big, friction=0.35).solver == "iterative"
     with pytest.raises(ConfigError) as err:
         rc.TransientRolling(mesh, friction=0.35, solver="fast")
     assert err.value.field == "solver"

@@ -690,12 +690,14 @@ class RollingStep:
 
 
 #: Largest potential area (nodes) for which ``TransientRolling(solver="auto")`` uses the
-#: active-set stepper. Measured (docs/benchmarks.md): up to ~1500 nodes it is 3–7× faster in
-#: every state; at 4573–6055 nodes it is ~3× faster once rolling is steady (0.36 s against
-#: ~1.1 s per step at tol 1e-6) but slower in the start-up from rest (1.9–2.9 s against 1.1–1.7 s,
-#: the stick set then covering the patch: dense factors of ~4600 rows), and its memory grows as
-#: N² (~0.1 GB at 6055 nodes). Long runs on large areas may ask for ``solver="active-set"``.
-ACTIVE_SET_MAX_NODES = 3000
+#: active-set stepper. Measured (docs/benchmarks.md, 13 Dec 2026, 17:50 UTC, paper case,
+#: l = 0.25 mm): at 5603 nodes (corrugated rail) it takes 3.1 s for the first step from rest
+#: (the stick factor of ~4600 rows built at once) and 0.26–0.67 s per step after, against
+#: 1.0–1.3 s for the iterative solvers (40 steps from rest, tol 1e-10: 25 s against 47 s); at
+#: 4573 nodes (smooth) 0.22–0.47 s against 0.44–0.67 s. Its memory grows as N²: 0.67 GB peak at
+#: 5603 nodes (iterative: 0.08 GB). Beyond this size the iterative solvers are the default;
+#: ``solver="active-set"`` can still be asked for.
+ACTIVE_SET_MAX_NODES = 6000
 
 
 class TransientRolling:
