@@ -215,7 +215,8 @@ impl Stepper {
     // ---------------------------------------------------------------- normal problem
 
     fn rebuild_normal(&mut self, k: &Kernel, contact: &[bool]) {
-        self.cset.fill_from(contact);
+        // (rows in sweep order, as the stick factor's: see `rebuild_stick`)
+        self.cset.fill_from(contact, &self.sweep_order);
         let m = self.cset.len();
         let mut a = vec![0.0; m * m];
         for (r, &qa) in self.cset.iter().enumerate() {
@@ -464,7 +465,10 @@ impl Stepper {
     }
 
     fn rebuild_stick(&mut self, k: &Kernel, stick: &[bool]) {
-        self.sset.fill_from(stick);
+        // Rows in sweep order (leading edge first): the nodes that leave the stick set first,
+        // at the rear, are then the last rows, whose removal is cheapest (25 steps from rest at
+        // 5603 nodes: 13.6 -> 10.0 s against node order).
+        self.sset.fill_from(stick, &self.sweep_order);
         let m = 2 * self.sset.len();
         let mut a = vec![0.0; m * m];
         for (r, &qa) in self.sset.iter().enumerate() {
@@ -1092,11 +1096,11 @@ impl NodeSet {
         self.list.clear();
     }
 
-    /// The nodes with `mask[q]`, in node order.
-    fn fill_from(&mut self, mask: &[bool]) {
+    /// The nodes with `mask[q]`, in the order of `order` (a permutation of all nodes).
+    fn fill_from(&mut self, mask: &[bool], order: &[usize]) {
         self.clear();
-        for (q, &m) in mask.iter().enumerate() {
-            if m {
+        for &q in order {
+            if mask[q] {
                 self.push(q);
             }
         }
