@@ -1204,6 +1204,67 @@ mod tests {
         (dp, dt, st)
     }
 
+    /// The blocks the stepper carries across set changes (the slip rows against `row_clist`, the
+    /// slip–slip block of `sblock_list`) equal the influence tables entry by entry.
+    fn check_caches(st: &Stepper, k: &Kernel) {
+        let m = &k.mesh;
+        let tabs = [Block::B11, Block::B12, Block::B22];
+        let at = |blk: usize, a: usize, b: usize| {
+            let (ia, ja) = m.index[a];
+            let (ib, jb) = m.index[b];
+            k.tables.get(tabs[blk], ia - ib, ja - jb)
+        };
+        let nc = st.row_clist.len();
+        let mut rows = 0;
+        for (q, row) in st.rows.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
+            assert_eq!(row.len(), 3 * nc);
+            for (blk, c) in (0..3).flat_map(|b| (0..nc).map(move |c| (b, c))) {
+                assert_eq!(row[blk * nc + c], at(blk, q, st.row_clist[c]), "row {q}");
+            }
+            rows += 1;
+        }
+        let ns = st.sblock_list.len();
+        assert_eq!(st.sblock.len(), 3 * ns * ns);
+        for (blk, a, b) in
+            (0..3).flat_map(|x| (0..ns).flat_map(move |a| (0..ns).map(move |b| (x, a, b))))
+        {
+            let (qa, qb) = (st.sblock_list[a], st.sblock_list[b]);
+            assert_eq!(st.sblock[blk * ns * ns + a * ns + b], at(blk, qa, qb));
+        }
+        assert!(
+            rows > 0 && ns > 0,
+            "nothing cached: the test would not test anything"
+        );
+    }
+
+    #[test]
+    fn merged_slip_block_equals_the_block_built_from_scratch() {
+        // Lists sharing runs, with insertions, removals and a reordering.
+        let entry = |a: usize, b: usize, blk: usize| (100 * a + b) as f64 + 0.25 * blk as f64;
+        let build = |list: &[usize]| -> Vec<f64> {
+            let mut v = Vec::new();
+            for blk in 0..3 {
+                for &a in list {
+                    v.extend(list.iter().map(|&b| entry(a, b, blk)));
+                }
+            }
+            v
+        };
+        let mut at = vec![usize::MAX; 30];
+        let old = [2, 3, 4, 7, 8, 9, 12, 20];
+        for new in [
+            vec![2, 3, 4, 7, 8, 9, 12, 20],
+            vec![1, 2, 3, 5, 8, 9, 13, 20, 21],
+            vec![9, 8, 2, 3],
+            vec![],
+            vec![0, 29],
+        ] {
+            let merged = merge_slip_block(&build(&old), &old, &new, &mut at, entry);
+            assert_eq!(merged, build(&new), "{new:?}");
+            assert!(at.iter().all(|&v| v == usize::MAX), "scratch restored");
+        }
+    }
+
     #[test]
     fn stepper_equals_the_iterative_solvers_over_a_corrugated_rail() {
         // Paper case (100 kN, ξ = 0.2 %, μ = 0.35) from rest over 36 mm of a 40 mm sinusoid:
@@ -1225,6 +1286,7 @@ mod tests {
         assert_eq!(st.stats.normal_fallbacks + st.stats.tangential_fallbacks, 0);
         // Once started, a step is a few passes, not a solve from scratch.
         assert!(st.stats.refactorisations <= 3, "{:?}", st.stats);
+        check_caches(&st, &k);
     }
 
     #[test]
@@ -1239,6 +1301,7 @@ mod tests {
         };
         let (dp, dt, st) = compare(&k, 24, |_| NormalLoad::Approach(8e-5), roll, 5e-6, 1e-9);
         assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e} {:?}", st.stats);
+        check_caches(&st, &k);
     }
 
     #[test]
