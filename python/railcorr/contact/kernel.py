@@ -709,7 +709,7 @@ class TransientRolling:
     equal to the tolerance (docs/contact-kernel.md):
 
     * ``"active-set"``: the compiled stepper (``_core.TransientStepper``), which keeps the contact
-      and stick sets with Cholesky factors, so a step is a few direct solves (3–9× faster than
+      and stick sets with Cholesky factors, so a step is a few direct solves (1.5–9× faster than
       the iterative one, docs/benchmarks.md), with memory growing as N²;
     * ``"iterative"``: PK conjugate gradients + projected Gauss–Seidel, warm-started from the
       previous step (O(N) memory);
