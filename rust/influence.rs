@@ -541,6 +541,214 @@ fn tangential_with(
     (ux, uy)
 }
 
+/// Tangential displacements at four field nodes `ks` (repeats allowed) due to (p_x, p_y) on
+/// `segs` (node-indexed arrays; blocks 11, 12, 22; no shift): [u_x0, u_y0, u_x1, …, u_y3].
+/// One sweep over each segment serves all four nodes, the sums staying in registers across
+/// the segments: the slip shifts of the active-set stepper, S = b + D p, where the gathered
+/// rows of the slip nodes (24 N_c bytes each) would stream from beyond the L2 cache, the lattice
+/// tables (a few hundred kB) stay in it.
+pub fn apply_tangential4(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    px: &[f64],
+    py: &[f64],
+    ks: [usize; 4],
+) -> [f64; 8] {
+    check_segments(mesh, segs, px.len().min(py.len()));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if tables.avx2_fma {
+            // SAFETY: `avx2_fma` is set only after run-time detection of both features; the
+            // segments lie inside the arrays (checked above) and the table slices inside the
+            // tables (every offset between two inner nodes is stored).
+            return unsafe { tangential4_avx2(mesh, tables, segs, px, py, ks) };
+        }
+    }
+    let ij = ks.map(|k| mesh.index[k]);
+    let (t11, t22, t12) = (&tables.data[1], &tables.data[2], &tables.data[3]);
+    let mut u = [0.0; 8];
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let (i0, j0) = (row.i0 + first as i64, row.j);
+        for (f, &(i, j)) in ij.iter().enumerate() {
+            let b = tables.row_start(i, j, 0, i0, j0);
+            let (ux, uy) = crate::simd::generic::dot_tangential(
+                &t11[b..b + n],
+                &t12[b..b + n],
+                &t22[b..b + n],
+                &px[a..a + n],
+                &py[a..a + n],
+            );
+            u[2 * f] += ux;
+            u[2 * f + 1] += uy;
+        }
+    }
+    u
+}
+
+/// a += D_{·,k} p_k over the nodes of `segs` for four load nodes `ks` with tractions `p`
+/// (`[p_x, p_y]` each; a zero traction pads a group): by the symmetry of the kernels,
+/// D(I − K) = D(K − I), the column of load node K over a lattice row is the table slice of
+/// field node K against that row. The transpose product of [`apply_tangential4`].
+pub fn scatter_tangential4(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    ks: [usize; 4],
+    p: [[f64; 2]; 4],
+    ax: &mut [f64],
+    ay: &mut [f64],
+) {
+    check_segments(mesh, segs, ax.len().min(ay.len()));
+    #[cfg(target_arch = "x86_64")]
+    {
+        if tables.avx2_fma {
+            // SAFETY: as in `apply_tangential4`.
+            unsafe { scatter4_avx2(mesh, tables, segs, ks, p, ax, ay) };
+            return;
+        }
+    }
+    let ij = ks.map(|k| mesh.index[k]);
+    let (t11, t22, t12) = (&tables.data[1], &tables.data[2], &tables.data[3]);
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let (i0, j0) = (row.i0 + first as i64, row.j);
+        for (f, &(i, j)) in ij.iter().enumerate() {
+            let b = tables.row_start(i, j, 0, i0, j0);
+            crate::simd::generic::block_axpy(
+                &mut ax[a..a + n],
+                &mut ay[a..a + n],
+                &t11[b..b + n],
+                &t12[b..b + n],
+                &t22[b..b + n],
+                p[f][0],
+                p[f][1],
+            );
+        }
+    }
+}
+
+/// Panics (a bug, not bad input) if a segment runs past node-indexed arrays of length `len`.
+fn check_segments(mesh: &Mesh, segs: &Segments, len: usize) {
+    if let Some(&(r, first, n)) = segs.segs.last() {
+        assert!(
+            mesh.rows[r].start + first + n <= len && mesh.index.len() <= len,
+            "segments beyond the node arrays"
+        );
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn tangential4_avx2(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    px: &[f64],
+    py: &[f64],
+    ks: [usize; 4],
+) -> [f64; 8] {
+    use std::arch::x86_64::*;
+    let ij = ks.map(|k| mesh.index[k]);
+    let (t11, t22, t12) = (
+        tables.data[1].as_ptr(),
+        tables.data[2].as_ptr(),
+        tables.data[3].as_ptr(),
+    );
+    let mut ux = [_mm256_setzero_pd(); 4];
+    let mut uy = [_mm256_setzero_pd(); 4];
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let (i0, j0) = (row.i0 + first as i64, row.j);
+        let b = ij.map(|(i, j)| tables.row_start(i, j, 0, i0, j0));
+        let (x, y) = (px.as_ptr().add(a), py.as_ptr().add(a));
+        let mut i = 0;
+        while i < n {
+            let full = i + 4 <= n;
+            let m = crate::simd::tail_mask((n - i).min(3));
+            let ld = |p: *const f64| {
+                if full {
+                    _mm256_loadu_pd(p.add(i))
+                } else {
+                    _mm256_maskload_pd(p.add(i), m)
+                }
+            };
+            let (xv, yv) = (ld(x), ld(y));
+            for f in 0..4 {
+                let (c11, c12, c22) = (ld(t11.add(b[f])), ld(t12.add(b[f])), ld(t22.add(b[f])));
+                ux[f] = _mm256_fmadd_pd(c12, yv, _mm256_fmadd_pd(c11, xv, ux[f]));
+                uy[f] = _mm256_fmadd_pd(c22, yv, _mm256_fmadd_pd(c12, xv, uy[f]));
+            }
+            i += 4;
+        }
+    }
+    let mut u = [0.0; 8];
+    for f in 0..4 {
+        u[2 * f] = crate::simd::hsum(ux[f]);
+        u[2 * f + 1] = crate::simd::hsum(uy[f]);
+    }
+    u
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn scatter4_avx2(
+    mesh: &Mesh,
+    tables: &Tables,
+    segs: &Segments,
+    ks: [usize; 4],
+    p: [[f64; 2]; 4],
+    ax: &mut [f64],
+    ay: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let ij = ks.map(|k| mesh.index[k]);
+    let (t11, t22, t12) = (
+        tables.data[1].as_ptr(),
+        tables.data[2].as_ptr(),
+        tables.data[3].as_ptr(),
+    );
+    let pxv = p.map(|v| _mm256_set1_pd(v[0]));
+    let pyv = p.map(|v| _mm256_set1_pd(v[1]));
+    for &(r, first, n) in &segs.segs {
+        let row = mesh.rows[r];
+        let a = row.start + first;
+        let (i0, j0) = (row.i0 + first as i64, row.j);
+        let b = ij.map(|(i, j)| tables.row_start(i, j, 0, i0, j0));
+        let (x, y) = (ax.as_mut_ptr().add(a), ay.as_mut_ptr().add(a));
+        let mut i = 0;
+        while i < n {
+            let full = i + 4 <= n;
+            let m = crate::simd::tail_mask((n - i).min(3));
+            let ld = |p: *const f64| {
+                if full {
+                    _mm256_loadu_pd(p.add(i))
+                } else {
+                    _mm256_maskload_pd(p.add(i), m)
+                }
+            };
+            let (mut vx, mut vy) = (ld(x), ld(y));
+            for f in 0..4 {
+                let (c11, c12, c22) = (ld(t11.add(b[f])), ld(t12.add(b[f])), ld(t22.add(b[f])));
+                vx = _mm256_fmadd_pd(c12, pyv[f], _mm256_fmadd_pd(c11, pxv[f], vx));
+                vy = _mm256_fmadd_pd(c22, pyv[f], _mm256_fmadd_pd(c12, pxv[f], vy));
+            }
+            if full {
+                _mm256_storeu_pd(x.add(i), vx);
+                _mm256_storeu_pd(y.add(i), vy);
+            } else {
+                _mm256_maskstore_pd(x.add(i), m, vx);
+                _mm256_maskstore_pd(y.add(i), m, vy);
+            }
+            i += 4;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -828,6 +1036,83 @@ mod tests {
                 // The grouped form, with a padded last group.
                 let many = apply_many(&mesh, tab, &t, &segs, &p, &ks[..3]);
                 assert_eq!(&many[..], &four[..3]);
+            }
+        }
+    }
+
+    #[test]
+    fn four_node_tangential_products_equal_the_dense_sums() {
+        // u = D p at four field nodes (apply_tangential4) and a += D_·K p_K for four load
+        // nodes (scatter_tangential4), against the 2×2-block sums over every node pair, on a
+        // ragged load set with segments of every length mod 4 (tail masks), on both paths.
+        let mesh = Mesh::new(1e-3, 6e-3, 4e-3).unwrap();
+        let integ = Integrator::new(G, NU);
+        let t = Tables::new(&mesh, &integ);
+        let mut t_portable = t.clone();
+        t_portable.avx2_fma = false;
+        let n = mesh.n();
+        let wave = |q: usize, a: usize, b: usize| ((q * a) % b) as f64 - 0.5 * b as f64;
+        let active: Vec<bool> = (0..n).map(|q| q % 7 != 2).collect();
+        let px: Vec<f64> = (0..n)
+            .map(|q| if active[q] { wave(q, 37, 11) } else { 0.0 })
+            .collect();
+        let py: Vec<f64> = (0..n)
+            .map(|q| if active[q] { wave(q, 29, 13) } else { 0.0 })
+            .collect();
+        let segs = Segments::from_mask(&mesh, &active);
+        let d = |blk: Block, a: usize, b: usize| {
+            let ((ia, ja), (ib, jb)) = (mesh.index[a], mesh.index[b]);
+            t.get(blk, ia - ib, ja - jb)
+        };
+        let u_dense = |k: usize| -> (f64, f64) {
+            (0..n).fold((0.0, 0.0), |(ux, uy), q| {
+                let (a, b, c) = (
+                    d(Block::B11, k, q),
+                    d(Block::B12, k, q),
+                    d(Block::B22, k, q),
+                );
+                (ux + a * px[q] + b * py[q], uy + b * px[q] + c * py[q])
+            })
+        };
+        let scale = t.get(Block::B11, 0, 0) * 13.0;
+        let sources = [3, n / 2, n - 2, 3];
+        let tr = [[1.5, -0.5], [-0.25, 2.0], [0.75, 0.125], [0.0, 0.0]];
+        let in_segs: Vec<bool> = {
+            let mut m = vec![false; n];
+            for &(r, first, len) in &segs.segs {
+                let a = mesh.rows[r].start + first;
+                m[a..a + len].iter_mut().for_each(|v| *v = true);
+            }
+            m
+        };
+        for tab in [&t, &t_portable] {
+            for ks in [[0, 1, 2, 3], [n - 1, 7, n / 2, 7], [5, 5, 5, 5]] {
+                let u = apply_tangential4(&mesh, tab, &segs, &px, &py, ks);
+                for (f, &k) in ks.iter().enumerate() {
+                    let (ux, uy) = u_dense(k);
+                    assert!((u[2 * f] - ux).abs() <= 1e-12 * scale, "u_x at {k}");
+                    assert!((u[2 * f + 1] - uy).abs() <= 1e-12 * scale, "u_y at {k}");
+                }
+            }
+            // (start values of the order of the sums: a += … must add, not overwrite)
+            let (a0x, a0y) = (0.3 * scale, -0.2 * scale);
+            let (mut ax, mut ay) = (vec![a0x; n], vec![a0y; n]);
+            scatter_tangential4(&mesh, tab, &segs, sources, tr, &mut ax, &mut ay);
+            for i in 0..n {
+                let (mut ex, mut ey) = (a0x, a0y);
+                if in_segs[i] {
+                    for (&k, p) in sources.iter().zip(&tr) {
+                        let (a, b, c) = (
+                            d(Block::B11, i, k),
+                            d(Block::B12, i, k),
+                            d(Block::B22, i, k),
+                        );
+                        ex += a * p[0] + b * p[1];
+                        ey += b * p[0] + c * p[1];
+                    }
+                }
+                assert!((ax[i] - ex).abs() <= 1e-12 * scale, "a_x at {i}");
+                assert!((ay[i] - ey).abs() <= 1e-12 * scale, "a_y at {i}");
             }
         }
     }

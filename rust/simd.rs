@@ -94,41 +94,6 @@ pub fn dot_tangential(a11: &[f64], a12: &[f64], a22: &[f64], x: &[f64], y: &[f64
     generic::dot_tangential(a11, a12, a22, x, y)
 }
 
-/// [`dot_tangential`] for two rows `a` and `b` against the same (x, y), read once:
-/// (a_x, a_y, b_x, b_y). Each row is (D11, D12, D22) over the length of x.
-#[inline]
-pub fn dot_tangential2(a: [&[f64]; 3], b: [&[f64]; 3], x: &[f64], y: &[f64]) -> [f64; 4] {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            // SAFETY: as in `dot`.
-            return unsafe { dot_tangential2_avx2(a, b, x, y) };
-        }
-    }
-    generic::dot_tangential2(a, b, x, y)
-}
-
-/// [`block_axpy`] for two rows at once (sx, sy read and written once):
-/// s += a·(dxa, dya) + b·(dxb, dyb), rows (D11, D12, D22) over the length of sx.
-#[inline]
-pub fn block_axpy2(
-    sx: &mut [f64],
-    sy: &mut [f64],
-    a: [&[f64]; 3],
-    da: [f64; 2],
-    b: [&[f64]; 3],
-    db: [f64; 2],
-) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            // SAFETY: as in `dot`.
-            return unsafe { block_axpy2_avx2(sx, sy, a, da, b, db) };
-        }
-    }
-    generic::block_axpy2(sx, sy, a, da, b, db)
-}
-
 /// The 2×2-block rank-one update of a shift pair: sx += m11 dx + m12 dy, sy += m12 dx + m22 dy.
 #[inline]
 pub fn block_axpy(
@@ -159,13 +124,13 @@ const TAIL: [[i64; 4]; 4] = [[0, 0, 0, 0], [-1, 0, 0, 0], [-1, -1, 0, 0], [-1, -
 
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn tail_mask(r: usize) -> __m256i {
+pub(crate) unsafe fn tail_mask(r: usize) -> __m256i {
     _mm256_loadu_si256(TAIL[r].as_ptr().cast())
 }
 
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-unsafe fn hsum(v: __m256d) -> f64 {
+pub(crate) unsafe fn hsum(v: __m256d) -> f64 {
     let s = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd(v, 1));
     _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)))
 }
@@ -436,110 +401,6 @@ pub unsafe fn axpy4_avx2(y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
     }
 }
 
-/// # Safety
-/// The CPU must have AVX2 and FMA; every row at least as long as `x` (and `y` as long).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-pub unsafe fn dot_tangential2_avx2(
-    a: [&[f64]; 3],
-    b: [&[f64]; 3],
-    x: &[f64],
-    y: &[f64],
-) -> [f64; 4] {
-    let n = x.len();
-    assert!(
-        y.len() >= n && a.iter().chain(&b).all(|v| v.len() >= n),
-        "dot_tangential2: a row shorter than x"
-    );
-    let (px, py) = (x.as_ptr(), y.as_ptr());
-    let (a11, a12, a22) = (a[0].as_ptr(), a[1].as_ptr(), a[2].as_ptr());
-    let (b11, b12, b22) = (b[0].as_ptr(), b[1].as_ptr(), b[2].as_ptr());
-    let (mut ax, mut ay) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    let (mut bx, mut by) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    let mut i = 0;
-    while i < n {
-        let (xv, yv, a1, a2, a3, b1, b2, b3) = if i + 4 <= n {
-            (
-                _mm256_loadu_pd(px.add(i)),
-                _mm256_loadu_pd(py.add(i)),
-                _mm256_loadu_pd(a11.add(i)),
-                _mm256_loadu_pd(a12.add(i)),
-                _mm256_loadu_pd(a22.add(i)),
-                _mm256_loadu_pd(b11.add(i)),
-                _mm256_loadu_pd(b12.add(i)),
-                _mm256_loadu_pd(b22.add(i)),
-            )
-        } else {
-            let m = tail_mask(n - i);
-            (
-                _mm256_maskload_pd(px.add(i), m),
-                _mm256_maskload_pd(py.add(i), m),
-                _mm256_maskload_pd(a11.add(i), m),
-                _mm256_maskload_pd(a12.add(i), m),
-                _mm256_maskload_pd(a22.add(i), m),
-                _mm256_maskload_pd(b11.add(i), m),
-                _mm256_maskload_pd(b12.add(i), m),
-                _mm256_maskload_pd(b22.add(i), m),
-            )
-        };
-        ax = _mm256_fmadd_pd(a2, yv, _mm256_fmadd_pd(a1, xv, ax));
-        ay = _mm256_fmadd_pd(a3, yv, _mm256_fmadd_pd(a2, xv, ay));
-        bx = _mm256_fmadd_pd(b2, yv, _mm256_fmadd_pd(b1, xv, bx));
-        by = _mm256_fmadd_pd(b3, yv, _mm256_fmadd_pd(b2, xv, by));
-        i += 4;
-    }
-    [hsum(ax), hsum(ay), hsum(bx), hsum(by)]
-}
-
-/// # Safety
-/// The CPU must have AVX2 and FMA; every row at least as long as `sx` (and `sy` as long).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-pub unsafe fn block_axpy2_avx2(
-    sx: &mut [f64],
-    sy: &mut [f64],
-    a: [&[f64]; 3],
-    da: [f64; 2],
-    b: [&[f64]; 3],
-    db: [f64; 2],
-) {
-    let n = sx.len();
-    assert!(
-        sy.len() >= n && a.iter().chain(&b).all(|v| v.len() >= n),
-        "block_axpy2: a row shorter than sx"
-    );
-    let (psx, psy) = (sx.as_mut_ptr(), sy.as_mut_ptr());
-    let (a11, a12, a22) = (a[0].as_ptr(), a[1].as_ptr(), a[2].as_ptr());
-    let (b11, b12, b22) = (b[0].as_ptr(), b[1].as_ptr(), b[2].as_ptr());
-    let (xa, ya) = (_mm256_set1_pd(da[0]), _mm256_set1_pd(da[1]));
-    let (xb, yb) = (_mm256_set1_pd(db[0]), _mm256_set1_pd(db[1]));
-    let mut i = 0;
-    while i < n {
-        let full = i + 4 <= n;
-        let m = tail_mask((n - i).min(3));
-        let ld = |p: *const f64| {
-            if full {
-                _mm256_loadu_pd(p.add(i))
-            } else {
-                _mm256_maskload_pd(p.add(i), m)
-            }
-        };
-        let (a1, a2, a3, b1, b2, b3) = (ld(a11), ld(a12), ld(a22), ld(b11), ld(b12), ld(b22));
-        let vx = _mm256_fmadd_pd(a2, ya, _mm256_fmadd_pd(a1, xa, ld(psx)));
-        let vy = _mm256_fmadd_pd(a3, ya, _mm256_fmadd_pd(a2, xa, ld(psy)));
-        let vx = _mm256_fmadd_pd(b2, yb, _mm256_fmadd_pd(b1, xb, vx));
-        let vy = _mm256_fmadd_pd(b3, yb, _mm256_fmadd_pd(b2, xb, vy));
-        if full {
-            _mm256_storeu_pd(psx.add(i), vx);
-            _mm256_storeu_pd(psy.add(i), vy);
-        } else {
-            _mm256_maskstore_pd(psx.add(i), m, vx);
-            _mm256_maskstore_pd(psy.add(i), m, vy);
-        }
-        i += 4;
-    }
-}
-
 // ------------------------------------------------------------------------- portable
 
 /// The portable versions (reference for the tests, and the path without AVX2/FMA).
@@ -583,27 +444,6 @@ pub mod generic {
         for i in 0..n {
             y[i] += (s[0] * r0[i] + s[2] * r2[i]) + (s[1] * r1[i] + s[3] * r3[i]);
         }
-    }
-
-    pub fn dot_tangential2(a: [&[f64]; 3], b: [&[f64]; 3], x: &[f64], y: &[f64]) -> [f64; 4] {
-        let n = x.len();
-        let (ax, ay) = dot_tangential(&a[0][..n], &a[1][..n], &a[2][..n], x, &y[..n]);
-        let (bx, by) = dot_tangential(&b[0][..n], &b[1][..n], &b[2][..n], x, &y[..n]);
-        [ax, ay, bx, by]
-    }
-
-    pub fn block_axpy2(
-        sx: &mut [f64],
-        sy: &mut [f64],
-        a: [&[f64]; 3],
-        da: [f64; 2],
-        b: [&[f64]; 3],
-        db: [f64; 2],
-    ) {
-        let n = sx.len();
-        let sy = &mut sy[..n];
-        block_axpy(sx, sy, &a[0][..n], &a[1][..n], &a[2][..n], da[0], da[1]);
-        block_axpy(sx, sy, &b[0][..n], &b[1][..n], &b[2][..n], db[0], db[1]);
     }
 
     pub fn dot_tangential(
@@ -672,31 +512,6 @@ mod tests {
             generic::axpy4(&mut y4g[..n], [0.3, -0.7, 1.1, 0.2], r4);
             for k in 0..n + 3 {
                 assert!(close(y4[k], y4g[k], 1.0), "axpy4 n={n} k={k}");
-            }
-            let (ra, rb) = ([&a[..], &b[..], &c[..]], [&d[..], &e[..], &a[..]]);
-            let (t2, t2g) = (
-                dot_tangential2(ra, rb, &c, &e),
-                generic::dot_tangential2(ra, rb, &c, &e),
-            );
-            for k in 0..4 {
-                assert!(close(t2[k], t2g[k], scale), "dot_tangential2 n={n}");
-            }
-            let (mut ux, mut uy) = (vec_of(n + 3, 3.3), vec_of(n + 3, 4.4));
-            let (mut gx3, mut gy3) = (ux.clone(), uy.clone());
-            block_axpy2(&mut ux[..n], &mut uy[..n], ra, [0.4, -0.2], rb, [-1.1, 0.6]);
-            generic::block_axpy2(
-                &mut gx3[..n],
-                &mut gy3[..n],
-                ra,
-                [0.4, -0.2],
-                rb,
-                [-1.1, 0.6],
-            );
-            for k in 0..n + 3 {
-                assert!(
-                    close(ux[k], gx3[k], 1.0) && close(uy[k], gy3[k], 1.0),
-                    "block2 n={n}"
-                );
             }
             let (lx, ly) = dot_tangential(&a, &b, &c, &d, &e);
             let (gx, gy) = generic::dot_tangential(&a, &b, &c, &d, &e);

@@ -26,7 +26,9 @@
 //! back to those iterative solvers, warm-started, and the factors are rebuilt from their result.
 use crate::cholesky::Cholesky;
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
-use crate::influence::{apply_many, apply_tangential_at, Block, Segments};
+use crate::influence::{
+    apply_many, apply_tangential4, apply_tangential_at, scatter_tangential4, Block, Segments,
+};
 use crate::mesh::NEIGHBOURS;
 use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
 use crate::simd;
@@ -57,6 +59,9 @@ const ANDERSON_DEPTH: usize = 4;
 const SLIP_SWEEPS: usize = 2;
 
 const NONE: usize = usize::MAX;
+
+/// The tables of the slip–slip block's three parts, in its order (xx, xy, yy).
+const SLIP_BLOCKS: [Block; 3] = [Block::B11, Block::B12, Block::B22];
 
 /// Counters over the stepper's life (diagnostics and benchmarks).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -93,6 +98,9 @@ pub struct Stepper {
     tf: Cholesky,
     dir_x: Vec<f64>,
     dir_y: Vec<f64>,
+    /// Slip directions at the end of the step before the last (zero where not slipping).
+    pdir_x: Vec<f64>,
+    pdir_y: Vec<f64>,
     tx: Vec<f64>,
     ty: Vec<f64>,
     /// D p of the last step at its contact nodes (valid where `prev_contact`).
@@ -100,9 +108,6 @@ pub struct Stepper {
     uy: Vec<f64>,
     prev_contact: Vec<bool>,
     has_prev: bool,
-    /// Gathered D rows of slip nodes against `row_clist` (carried across its changes).
-    rows: Vec<Vec<f64>>,
-    row_clist: Vec<usize>,
     /// The slip–slip blocks (D11, D12, D22) of `sblock_list` (slip nodes in sweep order).
     sblock: Vec<f64>,
     sblock_list: Vec<usize>,
@@ -154,17 +159,17 @@ impl Stepper {
             tf: Cholesky::new(),
             dir_x: vec![0.0; n],
             dir_y: vec![0.0; n],
+            pdir_x: vec![0.0; n],
+            pdir_y: vec![0.0; n],
             tx: vec![0.0; n],
             ty: vec![0.0; n],
             ux: vec![0.0; n],
             uy: vec![0.0; n],
             prev_contact: vec![false; n],
             has_prev: false,
-            rows: vec![Vec::new(); n],
             sblock: Vec::new(),
             sblock_list: Vec::new(),
             scratch: vec![usize::MAX; n],
-            row_clist: Vec::new(),
             sweep_order: (0..n).collect(),
             stats: StepStats::default(),
         }
@@ -601,6 +606,22 @@ impl Stepper {
                 entering.push(q);
             }
         }
+        // Slip directions that were slipping in the last two steps are extrapolated linearly
+        // (the patch rolls over a smooth profile, so the directions turn smoothly): measured
+        // 5.92 -> 5.53 tangential passes per step at l = 1 mm, 7.08 -> 6.75 at 0.5 mm.
+        for (q, &sl) in slip.iter().enumerate() {
+            let (dx, dy) = (self.dir_x[q], self.dir_y[q]);
+            let (ox, oy) = (self.pdir_x[q], self.pdir_y[q]);
+            if sl && ox * ox + oy * oy > 0.25 {
+                let (ex, ey) = (2.0 * dx - ox, 2.0 * dy - oy);
+                let m = (ex * ex + ey * ey).sqrt();
+                if m > 0.0 {
+                    self.dir_x[q] = ex / m;
+                    self.dir_y[q] = ey / m;
+                }
+            }
+            (self.pdir_x[q], self.pdir_y[q]) = if sl { (dx, dy) } else { (0.0, 0.0) };
+        }
         // Nodes new to the contact next to a slip node start in slip, in the mean direction of
         // their slip neighbours (they enter at the side and trailing edges, where the patch
         // slides; in stick they would be moved over after a pass, with two factor updates:
@@ -644,88 +665,23 @@ impl Stepper {
         }
         let d = k.tables.get(Block::B11, 0, 0);
         let inv_d = 1.0 / d;
-        // Contact nodes in node order (index c); the rows of D of the slip nodes against them
-        // are gathered (D11, D12, D22 over the contact nodes, as contiguous copies of the
-        // lattice tables per run of a lattice row) and carried across changes of the contact
-        // set (below): both products of a pass are then dense 2×2-block row products,
-        // S_Sl = b + D_Sl,C p and, by symmetry, D_St,Sl p_Sl = Σ_Sl D_C,I p_I restricted to the
-        // stick columns, two slip rows at a time. p is held as [p_x | p_y] over the contact
-        // nodes.
-        let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
-        let nc = clist.len();
+        // Both products of a pass run on the lattice tables, four nodes per sweep over the row
+        // segments of their sets (`apply_tangential4` / `scatter_tangential4`): S_Sl = b +
+        // D_Sl,C p over the contact set, and, by symmetry, D_St,Sl p_Sl = Σ_Sl D_·,I p_I over
+        // the stick set only. (Rows of D gathered per slip node, 24 N_c bytes each, were as
+        // fast at l = 1 mm but streamed from beyond the L2 cache at 0.5 mm: 4.75 against
+        // 6.4 ms per step, interleaved.) The tractions are node-indexed, zero off the contact.
         let sweep_order: Vec<usize> = self
             .sweep_order
             .iter()
             .copied()
             .filter(|&q| contact[q])
             .collect();
-        let mut cidx = vec![NONE; n];
-        for (c, &q) in clist.iter().enumerate() {
-            cidx[q] = c;
-        }
-        if self.rows.len() != n {
-            self.rows = vec![Vec::new(); n];
-        }
-        if self.row_clist != clist {
-            // The rows of the slip nodes are carried to the new contact set: the entries of
-            // the contact nodes in both are copied in runs, those of the new ones looked up;
-            // the other rows are dropped (gathered again when needed).
-            let old = std::mem::take(&mut self.row_clist);
-            let pos = positions(&old, &clist, &mut self.scratch);
-            let (cruns, cfresh) = shared_runs(&pos);
-            let ono = old.len();
-            let tabs = [Block::B11, Block::B12, Block::B22];
-            for (q, (row, &sl)) in self.rows.iter_mut().zip(&slip).enumerate() {
-                if row.is_empty() {
-                    continue;
-                }
-                let orow = std::mem::take(row);
-                if !sl {
-                    continue;
-                }
-                let (i, j) = mesh.index[q];
-                let mut r = vec![0.0; 3 * nc];
-                for (blk, &tab) in tabs.iter().enumerate() {
-                    let (dst, src) = (&mut r[blk * nc..][..nc], &orow[blk * ono..][..ono]);
-                    for &(c0, o0, len) in &cruns {
-                        dst[c0..c0 + len].copy_from_slice(&src[o0..o0 + len]);
-                    }
-                    for &c in &cfresh {
-                        let (ib, jb) = mesh.index[clist[c]];
-                        dst[c] = k.tables.get(tab, i - ib, j - jb);
-                    }
-                }
-                *row = r;
-            }
-            self.row_clist.clone_from(&clist);
-        }
-        let mut runs: Vec<(usize, usize, i64, i64)> = Vec::new();
-        for (c, &q) in clist.iter().enumerate() {
-            match runs.last_mut() {
-                Some(r) if clist[r.0 + r.1 - 1] + 1 == q && mesh.index[q].1 == r.3 => r.1 += 1,
-                _ => runs.push((c, 1, mesh.index[q].0, mesh.index[q].1)),
-            }
-        }
-        let gather = |q: usize| -> Vec<f64> {
-            let (i, j) = mesh.index[q];
-            let mut r = vec![0.0; 3 * nc];
-            let (t11, t22, t12) = (
-                &k.tables.data[Block::B11 as usize],
-                &k.tables.data[Block::B22 as usize],
-                &k.tables.data[Block::B12 as usize],
-            );
-            for &(c0, len, i0, j0) in &runs {
-                let b0 = k.tables.row_start(i, j, 0, i0, j0);
-                let src = b0..b0 + len;
-                r[c0..c0 + len].copy_from_slice(&t11[src.clone()]);
-                r[nc + c0..nc + c0 + len].copy_from_slice(&t12[src.clone()]);
-                r[2 * nc + c0..2 * nc + c0 + len].copy_from_slice(&t22[src]);
-            }
-            r
-        };
-        let mut rows = std::mem::take(&mut self.rows);
-        let mut pc = vec![0.0; 2 * nc];
-        let mut acc = vec![0.0; 2 * nc];
+        let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+        let segs_c = Segments::from_mask(mesh, &contact);
+        let mut stick_mask = vec![false; n];
+        let (mut acc_x, mut acc_y) = (vec![0.0; n], vec![0.0; n]);
+        let (mut px, mut py) = (vec![0.0; n], vec![0.0; n]);
         let mut sx = vec![0.0; n];
         let mut sy = vec![0.0; n];
         let mut rhs: Vec<f64> = Vec::new();
@@ -735,84 +691,70 @@ impl Stepper {
         let mut anderson: Option<(Vec<usize>, Anderson)> = None;
         let mut last_residual = f64::INFINITY;
         let (mut ssx, mut ssy) = (Vec::<f64>::new(), Vec::<f64>::new());
+        // Four nodes of `list` from `at` on (the last group padded with its first node).
+        let four = |list: &[usize]| [0, 1, 2, 3].map(|i| list.get(i).copied().unwrap_or(list[0]));
         for pass in 1..=MAX_OUTER {
             self.stats.tangential_passes += 1;
             // Slip tractions on the bound, stick tractions from the factor.
-            pc.iter_mut().for_each(|v| *v = 0.0);
-            acc.iter_mut().for_each(|v| *v = 0.0);
             slip_now.clear();
             for &q in &clist {
-                if !slip[q] {
-                    continue;
+                if slip[q] {
+                    px[q] = g[q] * self.dir_x[q];
+                    py[q] = g[q] * self.dir_y[q];
+                    slip_now.push(q);
                 }
-                let c = cidx[q];
-                pc[c] = g[q] * self.dir_x[q];
-                pc[nc + c] = g[q] * self.dir_y[q];
-                if rows[q].is_empty() {
-                    rows[q] = gather(q);
-                }
-                slip_now.push(q);
             }
-            // acc = D_C,Sl p_Sl, two slip nodes per sweep over acc.
-            {
-                let (acc_x, acc_y) = acc.split_at_mut(nc);
-                for pair in slip_now.chunks(2) {
-                    let (q0, c0) = (pair[0], cidx[pair[0]]);
-                    let r0 = blocks(&rows[q0], nc);
-                    if let [_, q1] = *pair {
-                        let c1 = cidx[q1];
-                        let r1 = blocks(&rows[q1], nc);
-                        let (d0, d1) = ([pc[c0], pc[nc + c0]], [pc[c1], pc[nc + c1]]);
-                        simd::block_axpy2(acc_x, acc_y, r0, d0, r1, d1);
-                    } else {
-                        simd::block_axpy(acc_x, acc_y, r0[0], r0[1], r0[2], pc[c0], pc[nc + c0]);
-                    }
-                }
+            // acc = D_St,Sl p_Sl (written over the stick set's covering segments).
+            stick_mask.iter_mut().for_each(|v| *v = false);
+            for &q in &self.sset {
+                stick_mask[q] = true;
+            }
+            let segs_st = Segments::from_mask(mesh, &stick_mask);
+            acc_x.iter_mut().for_each(|v| *v = 0.0);
+            acc_y.iter_mut().for_each(|v| *v = 0.0);
+            for g4 in slip_now.chunks(4) {
+                let tr = [0, 1, 2, 3].map(|i| g4.get(i).map_or([0.0; 2], |&q| [px[q], py[q]]));
+                scatter_tangential4(
+                    mesh,
+                    &k.tables,
+                    &segs_st,
+                    four(g4),
+                    tr,
+                    &mut acc_x,
+                    &mut acc_y,
+                );
             }
             rhs.clear();
             for &q in &self.sset {
-                let c = cidx[q];
-                rhs.push(-bx[q] - acc[c]);
-                rhs.push(-by[q] - acc[nc + c]);
+                rhs.push(-bx[q] - acc_x[q]);
+                rhs.push(-by[q] - acc_y[q]);
             }
             self.tf.solve(&mut rhs);
             for (a, &q) in self.sset.iter().enumerate() {
-                let c = cidx[q];
-                pc[c] = rhs[2 * a];
-                pc[nc + c] = rhs[2 * a + 1];
+                px[q] = rhs[2 * a];
+                py[q] = rhs[2 * a + 1];
             }
             // Natural residual |p − Π(p − S/d)| / g_max and the set changes it calls for.
             let mut residual: f64 = 0.0;
             let mut to_slip = Vec::new();
             let mut to_stick = Vec::new();
             for &q in &self.sset {
-                let c = cidx[q];
-                let m = (pc[c] * pc[c] + pc[nc + c] * pc[nc + c]).sqrt();
+                let m = (px[q] * px[q] + py[q] * py[q]).sqrt();
                 let r = (m - g[q]).max(0.0) / gmax;
                 residual = residual.max(r);
                 if r > tol {
                     to_slip.push(q);
                 }
             }
-            // S_Sl = b + D_Sl,C p, two slip nodes per sweep over p.
-            {
-                let (px_c, py_c) = pc.split_at(nc);
-                for pair in slip_now.chunks(2) {
-                    let q0 = pair[0];
-                    let r0 = blocks(&rows[q0], nc);
-                    if let [_, q1] = *pair {
-                        let u = simd::dot_tangential2(r0, blocks(&rows[q1], nc), px_c, py_c);
-                        (sx[q0], sy[q0]) = (bx[q0] + u[0], by[q0] + u[1]);
-                        (sx[q1], sy[q1]) = (bx[q1] + u[2], by[q1] + u[3]);
-                    } else {
-                        let (ux, uy) = simd::dot_tangential(r0[0], r0[1], r0[2], px_c, py_c);
-                        (sx[q0], sy[q0]) = (bx[q0] + ux, by[q0] + uy);
-                    }
+            // S_Sl = b + D_Sl,C p.
+            for g4 in slip_now.chunks(4) {
+                let u = apply_tangential4(mesh, &k.tables, &segs_c, &px, &py, four(g4));
+                for (f, &q) in g4.iter().enumerate() {
+                    (sx[q], sy[q]) = (bx[q] + u[2 * f], by[q] + u[2 * f + 1]);
                 }
             }
             for &q in &slip_now {
-                let c = cidx[q];
-                let (tx, ty) = (pc[c], pc[nc + c]);
+                let (tx, ty) = (px[q], py[q]);
                 let (vx, vy) = (tx - sx[q] * inv_d, ty - sy[q] * inv_d);
                 let v = (vx * vx + vy * vy).sqrt();
                 let sc = if v > g[q] { g[q] / v } else { 1.0 };
@@ -824,19 +766,17 @@ impl Stepper {
                 }
             }
             if residual <= tol && to_slip.is_empty() && to_stick.is_empty() {
-                let mut px = vec![0.0; n];
-                let mut py = vec![0.0; n];
-                for (c, &q) in clist.iter().enumerate() {
+                let (mut rx, mut ry) = (vec![0.0; n], vec![0.0; n]);
+                for &q in &clist {
                     // Stick tractions within rounding of their bound are put on it.
-                    (px[q], py[q]) = project(pc[c], pc[nc + c], g[q]);
+                    (rx[q], ry[q]) = project(px[q], py[q], g[q]);
                     if !slip[q] {
                         self.dir_x[q] = 0.0;
                         self.dir_y[q] = 0.0;
                     }
                 }
                 let (rsx, rsy) = (sx.clone(), sy.clone());
-                self.rows = rows;
-                let r = assemble(k, px, py, sx, sy, &contact, &g, pass, residual);
+                let r = assemble(k, rx, ry, sx, sy, &contact, &g, pass, residual);
                 self.remember(&contact, &r, &bx, &by, &rsx, &rsy, &slip);
                 return Ok(r);
             }
@@ -859,13 +799,16 @@ impl Stepper {
                 // update of the later nodes. Rebuilt from the previous one (of this or the last
                 // step: its entries depend on the node pair only): both lists are subsequences
                 // of the sweep order, so the pairs they share lie in runs copied whole, and only
-                // the entries of nodes new to the list are gathered from their rows.
+                // the entries of nodes new to the list are read from the tables.
                 self.sblock = merge_slip_block(
                     &self.sblock,
                     &self.sblock_list,
                     &slist,
                     &mut self.scratch,
-                    |a, b, blk| rows[a][blk * nc + cidx[b]],
+                    |a, b, blk| {
+                        let ((ia, ja), (ib, jb)) = (mesh.index[a], mesh.index[b]);
+                        k.tables.get(SLIP_BLOCKS[blk], ia - ib, ja - jb)
+                    },
                 );
                 self.sblock_list.clone_from(&slist);
             }
@@ -877,8 +820,7 @@ impl Stepper {
             let nsw = SLIP_SWEEPS;
             for sweep in 0..nsw {
                 for (a, &q) in slist.iter().enumerate() {
-                    let c = cidx[q];
-                    let (tx, ty) = (pc[c], pc[nc + c]);
+                    let (tx, ty) = (px[q], py[q]);
                     // (multiplications by reciprocals: this is the sweep's dependency chain)
                     let (vx, vy) = (tx - ssx[a] * inv_d, ty - ssy[a] * inv_d);
                     let v = (vx * vx + vy * vy).sqrt();
@@ -890,8 +832,8 @@ impl Stepper {
                     self.dir_y[q] = vy * iv;
                     let sc = if v > g[q] { g[q] * iv } else { 1.0 };
                     let (dx, dy) = (vx * sc - tx, vy * sc - ty);
-                    pc[c] = vx * sc;
-                    pc[nc + c] = vy * sc;
+                    px[q] = vx * sc;
+                    py[q] = vy * sc;
                     // S at every slip node for the next sweep; in the last one only at the
                     // nodes still to come (S is recomputed from scratch at the next pass).
                     let a0 = if sweep + 1 < nsw { 0 } else { a + 1 };
@@ -933,14 +875,12 @@ impl Stepper {
             for q in to_stick {
                 slip[q] = false;
                 if !self.stick_push(k, q) {
-                    self.rows = rows;
                     return self
                         .tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
                 }
             }
             for q in to_slip {
-                let c = cidx[q];
-                let (tx, ty) = (pc[c], pc[nc + c]);
+                let (tx, ty) = (px[q], py[q]);
                 let m = (tx * tx + ty * ty).sqrt();
                 self.stick_remove(q);
                 slip[q] = true;
@@ -948,7 +888,6 @@ impl Stepper {
                 self.dir_y[q] = ty / m;
             }
         }
-        self.rows = rows;
         self.tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by)
     }
 
@@ -1064,14 +1003,6 @@ fn merge_slip_block(
         }
     }
     out
-}
-
-/// The (D11, D12, D22) parts of a gathered slip row over the `nc` contact nodes.
-#[inline]
-fn blocks(row: &[f64], nc: usize) -> [&[f64]; 3] {
-    let (a, rest) = row.split_at(nc);
-    let (b, c) = rest.split_at(nc);
-    [a, b, c]
 }
 
 /// An ordered set of nodes (the order of a factor's rows) with each node's position.
@@ -1204,25 +1135,15 @@ mod tests {
         (dp, dt, st)
     }
 
-    /// The blocks the stepper carries across set changes (the slip rows against `row_clist`, the
-    /// slip–slip block of `sblock_list`) equal the influence tables entry by entry.
+    /// The block the stepper carries across set changes (the slip–slip block of `sblock_list`)
+    /// equals the influence tables entry by entry.
     fn check_caches(st: &Stepper, k: &Kernel) {
         let m = &k.mesh;
-        let tabs = [Block::B11, Block::B12, Block::B22];
         let at = |blk: usize, a: usize, b: usize| {
             let (ia, ja) = m.index[a];
             let (ib, jb) = m.index[b];
-            k.tables.get(tabs[blk], ia - ib, ja - jb)
+            k.tables.get(SLIP_BLOCKS[blk], ia - ib, ja - jb)
         };
-        let nc = st.row_clist.len();
-        let mut rows = 0;
-        for (q, row) in st.rows.iter().enumerate().filter(|(_, r)| !r.is_empty()) {
-            assert_eq!(row.len(), 3 * nc);
-            for (blk, c) in (0..3).flat_map(|b| (0..nc).map(move |c| (b, c))) {
-                assert_eq!(row[blk * nc + c], at(blk, q, st.row_clist[c]), "row {q}");
-            }
-            rows += 1;
-        }
         let ns = st.sblock_list.len();
         assert_eq!(st.sblock.len(), 3 * ns * ns);
         for (blk, a, b) in
@@ -1231,10 +1152,7 @@ mod tests {
             let (qa, qb) = (st.sblock_list[a], st.sblock_list[b]);
             assert_eq!(st.sblock[blk * ns * ns + a * ns + b], at(blk, qa, qb));
         }
-        assert!(
-            rows > 0 && ns > 0,
-            "nothing cached: the test would not test anything"
-        );
+        assert!(ns > 0, "nothing cached: the test would not test anything");
     }
 
     #[test]
