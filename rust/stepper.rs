@@ -608,11 +608,16 @@ impl Stepper {
         }
         // Slip directions that were slipping in the last two steps are extrapolated linearly
         // (the patch rolls over a smooth profile, so the directions turn smoothly): measured
-        // 5.92 -> 5.53 tangential passes per step at l = 1 mm, 7.08 -> 6.75 at 0.5 mm.
+        // 5.92 -> 5.53 tangential passes per step at l = 1 mm, 7.08 -> 6.75 at 0.5 mm. Not
+        // where the turn, in residual units (g/g_max)·|Δe|, is below the tolerance: that is the
+        // last solves' rounding, and doubling it cost a second pass in steady rolling on a smooth
+        // rail (1.30 -> 2.25 passes per step; with this rule 1.21).
+        let gscale = 1.0 / gmax.max(f64::MIN_POSITIVE);
         for (q, &sl) in slip.iter().enumerate() {
             let (dx, dy) = (self.dir_x[q], self.dir_y[q]);
             let (ox, oy) = (self.pdir_x[q], self.pdir_y[q]);
-            if sl && ox * ox + oy * oy > 0.25 {
+            let turn = ((dx - ox).powi(2) + (dy - oy).powi(2)).sqrt() * g[q] * gscale;
+            if sl && ox * ox + oy * oy > 0.25 && turn > tol {
                 let (ex, ey) = (2.0 * dx - ox, 2.0 * dy - oy);
                 let m = (ex * ex + ey * ey).sqrt();
                 if m > 0.0 {
