@@ -111,6 +111,8 @@ pub struct Stepper {
     /// The slip–slip blocks (D11, D12, D22) of `sblock_list` (slip nodes in sweep order).
     sblock: Vec<f64>,
     sblock_list: Vec<usize>,
+    /// The buffer the next merged block is written into (the previous block's storage).
+    sblock_spare: Vec<f64>,
     /// n-sized index scratch (all `usize::MAX` between uses).
     scratch: Vec<usize>,
     /// All nodes in slip-sweep order (fixed by the mesh; see [`Stepper::new`]).
@@ -169,6 +171,7 @@ impl Stepper {
             has_prev: false,
             sblock: Vec::new(),
             sblock_list: Vec::new(),
+            sblock_spare: Vec::new(),
             scratch: vec![usize::MAX; n],
             sweep_order: (0..n).collect(),
             stats: StepStats::default(),
@@ -804,17 +807,22 @@ impl Stepper {
                 // update of the later nodes. Rebuilt from the previous one (of this or the last
                 // step: its entries depend on the node pair only): both lists are subsequences
                 // of the sweep order, so the pairs they share lie in runs copied whole, and only
-                // the entries of nodes new to the list are read from the tables.
-                self.sblock = merge_slip_block(
+                // the entries of nodes new to the list are read from the tables. Into the
+                // spare buffer (the two swap): a fresh allocation of this size is mapped and
+                // zeroed page by page, 5 % of a step at N = 1453.
+                let mut out = std::mem::take(&mut self.sblock_spare);
+                merge_slip_block(
                     &self.sblock,
                     &self.sblock_list,
                     &slist,
                     &mut self.scratch,
+                    &mut out,
                     |a, b, blk| {
                         let ((ia, ja), (ib, jb)) = (mesh.index[a], mesh.index[b]);
                         k.tables.get(SLIP_BLOCKS[blk], ia - ib, ja - jb)
                     },
                 );
+                self.sblock_spare = std::mem::replace(&mut self.sblock, out);
                 self.sblock_list.clone_from(&slist);
             }
             let sblock = &self.sblock;
@@ -974,17 +982,20 @@ fn shared_runs(pos: &[usize]) -> (Vec<(usize, usize, usize)>, Vec<usize>) {
 /// `old` and `new` are subsequences of one order, so the entries of the node pairs in both are
 /// copied in runs; those with a node new to the list come from `entry(qa, qb, block)`.
 /// (Correct for any two lists; the runs are long when both follow one order, as here.)
+/// Written into `out`, whose former content is overwritten entry by entry (not zeroed first).
 fn merge_slip_block(
     old_block: &[f64],
     old: &[usize],
     new: &[usize],
     at: &mut [usize],
+    out: &mut Vec<f64>,
     entry: impl Fn(usize, usize, usize) -> f64,
-) -> Vec<f64> {
+) {
     let (no, ns) = (old.len(), new.len());
     let pos = positions(old, new, at);
     let (runs, fresh) = shared_runs(&pos);
-    let mut out = vec![0.0; 3 * ns * ns];
+    out.truncate(3 * ns * ns);
+    out.resize(3 * ns * ns, 0.0);
     for blk in 0..3 {
         let (src, dst) = (
             &old_block[blk * no * no..(blk + 1) * no * no],
@@ -1007,7 +1018,6 @@ fn merge_slip_block(
             }
         }
     }
-    out
 }
 
 /// An ordered set of nodes (the order of a factor's rows) with each node's position.
@@ -1182,7 +1192,9 @@ mod tests {
             vec![],
             vec![0, 29],
         ] {
-            let merged = merge_slip_block(&build(&old), &old, &new, &mut at, entry);
+            // into a buffer holding stale values (every entry must be overwritten)
+            let mut merged = vec![f64::NAN; 400];
+            merge_slip_block(&build(&old), &old, &new, &mut at, &mut merged, entry);
             assert_eq!(merged, build(&new), "{new:?}");
             assert!(at.iter().all(|&v| v == usize::MAX), "scratch restored");
         }
