@@ -701,6 +701,9 @@ impl Stepper {
         let (mut ssx, mut ssy) = (Vec::<f64>::new(), Vec::<f64>::new());
         // Four nodes of `list` from `at` on (the last group padded with its first node).
         let four = |list: &[usize]| [0, 1, 2, 3].map(|i| list.get(i).copied().unwrap_or(list[0]));
+        // The stick set's row segments, until it changes.
+        let mut segs_st: Option<Segments> = None;
+        let (mut slist, mut before, mut after) = (Vec::new(), Vec::new(), Vec::new());
         for pass in 1..=MAX_OUTER {
             self.stats.tangential_passes += 1;
             // Slip tractions on the bound, stick tractions from the factor.
@@ -713,11 +716,13 @@ impl Stepper {
                 }
             }
             // acc = D_St,Sl p_Sl (written over the stick set's covering segments).
-            stick_mask.iter_mut().for_each(|v| *v = false);
-            for &q in &self.sset {
-                stick_mask[q] = true;
-            }
-            let segs_st = Segments::from_mask(mesh, &stick_mask);
+            let stick_segs = segs_st.get_or_insert_with(|| {
+                stick_mask.iter_mut().for_each(|v| *v = false);
+                for &q in &self.sset {
+                    stick_mask[q] = true;
+                }
+                Segments::from_mask(mesh, &stick_mask)
+            });
             acc_x.iter_mut().for_each(|v| *v = 0.0);
             acc_y.iter_mut().for_each(|v| *v = 0.0);
             for g4 in slip_now.chunks(4) {
@@ -725,7 +730,7 @@ impl Stepper {
                 scatter_tangential4(
                     mesh,
                     &k.tables,
-                    &segs_st,
+                    stick_segs,
                     four(g4),
                     tr,
                     &mut acc_x,
@@ -794,12 +799,11 @@ impl Stepper {
             // being coupled to its neighbours as strongly as to itself; the sequential sweep
             // is the convergent block Gauss–Seidel of the convex problem, with the stick block
             // solved exactly by the factor.
-            let slist: Vec<usize> = sweep_order.iter().copied().filter(|&q| slip[q]).collect();
-            let before: Vec<f64> = slist
-                .iter()
-                .map(|&q| self.dir_x[q] * g[q])
-                .chain(slist.iter().map(|&q| self.dir_y[q] * g[q]))
-                .collect();
+            slist.clear();
+            slist.extend(sweep_order.iter().copied().filter(|&q| slip[q]));
+            before.clear();
+            before.extend(slist.iter().map(|&q| self.dir_x[q] * g[q]));
+            before.extend(slist.iter().map(|&q| self.dir_y[q] * g[q]));
             let ns = slist.len();
             if self.sblock_list != slist {
                 // The slip–slip block in sweep order: row a holds D(a, b) for every slip node b
@@ -869,11 +873,9 @@ impl Stepper {
                     anderson = Some((slist.clone(), Anderson::new(2 * ns, ANDERSON_DEPTH)));
                 }
                 if let Some((_, acc)) = anderson.as_mut() {
-                    let after: Vec<f64> = slist
-                        .iter()
-                        .map(|&q| self.dir_x[q] * g[q])
-                        .chain(slist.iter().map(|&q| self.dir_y[q] * g[q]))
-                        .collect();
+                    after.clear();
+                    after.extend(slist.iter().map(|&q| self.dir_x[q] * g[q]));
+                    after.extend(slist.iter().map(|&q| self.dir_y[q] * g[q]));
                     let next = acc.step(&before, &after);
                     for (a, &q) in slist.iter().enumerate() {
                         let (vx, vy) = (next[a], next[ns + a]);
@@ -884,6 +886,9 @@ impl Stepper {
                         }
                     }
                 }
+            }
+            if !fixed_sets {
+                segs_st = None;
             }
             for q in to_stick {
                 slip[q] = false;
