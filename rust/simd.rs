@@ -94,14 +94,17 @@ pub fn dot_tangential(a11: &[f64], a12: &[f64], a22: &[f64], x: &[f64], y: &[f64
     generic::dot_tangential(a11, a12, a22, x, y)
 }
 
-/// The 2×2-block rank-one update of a shift pair: sx += m11 dx + m12 dy, sy += m12 dx + m22 dy.
+/// The 2×2-block rank-one update of a shift pair, sx += m11 dx + m12 dy, sy += m12 dx + m22 dy,
+/// with the coefficients stored in single precision (the slip–slip block of the
+/// stepper's sweeps, which only steer the iteration: the shifts that decide convergence are
+/// recomputed in double precision every pass), accumulated in double precision.
 #[inline]
-pub fn block_axpy(
+pub fn block_axpy_f32(
     sx: &mut [f64],
     sy: &mut [f64],
-    m11: &[f64],
-    m12: &[f64],
-    m22: &[f64],
+    m11: &[f32],
+    m12: &[f32],
+    m22: &[f32],
     dx: f64,
     dy: f64,
 ) {
@@ -109,10 +112,10 @@ pub fn block_axpy(
     {
         if has_avx2_fma() {
             // SAFETY: as in `dot`.
-            return unsafe { block_axpy_avx2(sx, sy, m11, m12, m22, dx, dy) };
+            return unsafe { block_axpy_f32_avx2(sx, sy, m11, m12, m22, dx, dy) };
         }
     }
-    generic::block_axpy(sx, sy, m11, m12, m22, dx, dy)
+    generic::block_axpy_f32(sx, sy, m11, m12, m22, dx, dy)
 }
 
 // ------------------------------------------------------------------------- AVX2 + FMA
@@ -273,12 +276,12 @@ pub unsafe fn dot_tangential_avx2(
 /// The CPU must have AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub unsafe fn block_axpy_avx2(
+pub unsafe fn block_axpy_f32_avx2(
     sx: &mut [f64],
     sy: &mut [f64],
-    m11: &[f64],
-    m12: &[f64],
-    m22: &[f64],
+    m11: &[f32],
+    m12: &[f32],
+    m22: &[f32],
     dx: f64,
     dy: f64,
 ) {
@@ -291,37 +294,21 @@ pub unsafe fn block_axpy_avx2(
     let (psx, psy) = (sx.as_mut_ptr(), sy.as_mut_ptr());
     let (p11, p12, p22) = (m11.as_ptr(), m12.as_ptr(), m22.as_ptr());
     let (dxv, dyv) = (_mm256_set1_pd(dx), _mm256_set1_pd(dy));
+    let ld = |p: *const f32, i: usize| _mm256_cvtps_pd(_mm_loadu_ps(p.add(i)));
     let mut i = 0;
     while i + 4 <= n {
-        let c12 = _mm256_loadu_pd(p12.add(i));
-        let ax = _mm256_fmadd_pd(
-            _mm256_loadu_pd(p11.add(i)),
-            dxv,
-            _mm256_loadu_pd(psx.add(i)),
-        );
+        let c12 = ld(p12, i);
+        let ax = _mm256_fmadd_pd(ld(p11, i), dxv, _mm256_loadu_pd(psx.add(i)));
         let ay = _mm256_fmadd_pd(c12, dxv, _mm256_loadu_pd(psy.add(i)));
         _mm256_storeu_pd(psx.add(i), _mm256_fmadd_pd(c12, dyv, ax));
-        _mm256_storeu_pd(
-            psy.add(i),
-            _mm256_fmadd_pd(_mm256_loadu_pd(p22.add(i)), dyv, ay),
-        );
+        _mm256_storeu_pd(psy.add(i), _mm256_fmadd_pd(ld(p22, i), dyv, ay));
         i += 4;
     }
-    if i < n {
-        let m = tail_mask(n - i);
-        let c12 = _mm256_maskload_pd(p12.add(i), m);
-        let ax = _mm256_fmadd_pd(
-            _mm256_maskload_pd(p11.add(i), m),
-            dxv,
-            _mm256_maskload_pd(psx.add(i), m),
-        );
-        let ay = _mm256_fmadd_pd(c12, dxv, _mm256_maskload_pd(psy.add(i), m));
-        _mm256_maskstore_pd(psx.add(i), m, _mm256_fmadd_pd(c12, dyv, ax));
-        _mm256_maskstore_pd(
-            psy.add(i),
-            m,
-            _mm256_fmadd_pd(_mm256_maskload_pd(p22.add(i), m), dyv, ay),
-        );
+    while i < n {
+        let (c11, c12, c22) = (f64::from(m11[i]), f64::from(m12[i]), f64::from(m22[i]));
+        sx[i] = c12.mul_add(dy, c11.mul_add(dx, sx[i]));
+        sy[i] = c22.mul_add(dy, c12.mul_add(dx, sy[i]));
+        i += 1;
     }
 }
 
@@ -462,6 +449,28 @@ pub mod generic {
     }
 
     #[allow(clippy::too_many_arguments)]
+    pub fn block_axpy_f32(
+        sx: &mut [f64],
+        sy: &mut [f64],
+        m11: &[f32],
+        m12: &[f32],
+        m22: &[f32],
+        dx: f64,
+        dy: f64,
+    ) {
+        let n = sx
+            .len()
+            .min(sy.len())
+            .min(m11.len())
+            .min(m12.len())
+            .min(m22.len());
+        for i in 0..n {
+            let (c11, c12, c22) = (f64::from(m11[i]), f64::from(m12[i]), f64::from(m22[i]));
+            sx[i] += c11 * dx + c12 * dy;
+            sy[i] += c12 * dx + c22 * dy;
+        }
+    }
+
     pub fn block_axpy(
         sx: &mut [f64],
         sy: &mut [f64],
@@ -531,8 +540,22 @@ mod tests {
             }
             let (mut sx, mut sy) = (vec_of(n + 2, 7.1), vec_of(n + 2, 8.3));
             let (mut gx2, mut gy2) = (sx.clone(), sy.clone());
-            block_axpy(&mut sx[..n], &mut sy[..n], &a, &b, &c, 0.8, -0.6);
-            generic::block_axpy(&mut gx2[..n], &mut gy2[..n], &a, &b, &c, 0.8, -0.6);
+            // single-precision coefficients: against the portable twin, and against the
+            // double-precision update with the same (rounded) coefficients
+            let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+            let (a32, b32, c32) = (f32s(&a), f32s(&b), f32s(&c));
+            let back = |v: &[f32]| v.iter().map(|&x| f64::from(x)).collect::<Vec<f64>>();
+            let (mut hx, mut hy) = (sx.clone(), sy.clone());
+            block_axpy_f32(&mut sx[..n], &mut sy[..n], &a32, &b32, &c32, 0.8, -0.6);
+            generic::block_axpy_f32(&mut gx2[..n], &mut gy2[..n], &a32, &b32, &c32, 0.8, -0.6);
+            let (a64, b64, c64) = (back(&a32), back(&b32), back(&c32));
+            generic::block_axpy(&mut hx[..n], &mut hy[..n], &a64, &b64, &c64, 0.8, -0.6);
+            for k in 0..n + 2 {
+                assert!(
+                    close(sx[k], hx[k], 1.0) && close(sy[k], hy[k], 1.0),
+                    "f64 ref n={n}"
+                );
+            }
             for k in 0..n + 2 {
                 assert!(
                     close(sx[k], gx2[k], 1.0) && close(sy[k], gy2[k], 1.0),

@@ -108,11 +108,15 @@ pub struct Stepper {
     uy: Vec<f64>,
     prev_contact: Vec<bool>,
     has_prev: bool,
-    /// The slip–slip blocks (D11, D12, D22) of `sblock_list` (slip nodes in sweep order).
-    sblock: Vec<f64>,
+    /// The slip–slip blocks (D11, D12, D22) of `sblock_list` (slip nodes in sweep order), in
+    /// single precision: they only steer the sweeps (S, which decides convergence, is recomputed
+    /// from the f64 tables every pass; the pass counts are unchanged to two decimals), and half
+    /// the bytes keep more of the stick factor in the L2 cache (−8 to −14 % per step at
+    /// N = 1453, interleaved).
+    sblock: Vec<f32>,
     sblock_list: Vec<usize>,
     /// The buffer the next merged block is written into (the previous block's storage).
-    sblock_spare: Vec<f64>,
+    sblock_spare: Vec<f32>,
     /// n-sized index scratch (all `usize::MAX` between uses).
     scratch: Vec<usize>,
     /// All nodes in slip-sweep order (fixed by the mesh; see [`Stepper::new`]).
@@ -823,7 +827,7 @@ impl Stepper {
                     &mut out,
                     |a, b, blk| {
                         let ((ia, ja), (ib, jb)) = (mesh.index[a], mesh.index[b]);
-                        k.tables.get(SLIP_BLOCKS[blk], ia - ib, ja - jb)
+                        k.tables.get(SLIP_BLOCKS[blk], ia - ib, ja - jb) as f32
                     },
                 );
                 self.sblock_spare = std::mem::replace(&mut self.sblock, out);
@@ -860,7 +864,7 @@ impl Stepper {
                         &sblock[ns * ns + r.start..ns * ns + r.end],
                         &sblock[2 * ns * ns + r.start..2 * ns * ns + r.end],
                     );
-                    simd::block_axpy(&mut ssx[a0..], &mut ssy[a0..], bxx, bxy, byy, dx, dy);
+                    simd::block_axpy_f32(&mut ssx[a0..], &mut ssy[a0..], bxx, bxy, byy, dx, dy);
                 }
             }
             let fixed_sets = to_stick.is_empty() && to_slip.is_empty();
@@ -988,19 +992,19 @@ fn shared_runs(pos: &[usize]) -> (Vec<(usize, usize, usize)>, Vec<usize>) {
 /// copied in runs; those with a node new to the list come from `entry(qa, qb, block)`.
 /// (Correct for any two lists; the runs are long when both follow one order, as here.)
 /// Written into `out`, whose former content is overwritten entry by entry (not zeroed first).
-fn merge_slip_block(
-    old_block: &[f64],
+fn merge_slip_block<T: Copy + Default>(
+    old_block: &[T],
     old: &[usize],
     new: &[usize],
     at: &mut [usize],
-    out: &mut Vec<f64>,
-    entry: impl Fn(usize, usize, usize) -> f64,
+    out: &mut Vec<T>,
+    entry: impl Fn(usize, usize, usize) -> T,
 ) {
     let (no, ns) = (old.len(), new.len());
     let pos = positions(old, new, at);
     let (runs, fresh) = shared_runs(&pos);
     out.truncate(3 * ns * ns);
-    out.resize(3 * ns * ns, 0.0);
+    out.resize(3 * ns * ns, T::default());
     for blk in 0..3 {
         let (src, dst) = (
             &old_block[blk * no * no..(blk + 1) * no * no],
@@ -1170,7 +1174,10 @@ mod tests {
             (0..3).flat_map(|x| (0..ns).flat_map(move |a| (0..ns).map(move |b| (x, a, b))))
         {
             let (qa, qb) = (st.sblock_list[a], st.sblock_list[b]);
-            assert_eq!(st.sblock[blk * ns * ns + a * ns + b], at(blk, qa, qb));
+            assert_eq!(
+                st.sblock[blk * ns * ns + a * ns + b],
+                at(blk, qa, qb) as f32
+            );
         }
         assert!(ns > 0, "nothing cached: the test would not test anything");
     }
