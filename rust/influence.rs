@@ -342,6 +342,25 @@ impl Segments {
         }
         Segments { segs }
     }
+    /// Per segment: the index of its first node in node-indexed arrays, the table index where
+    /// the coefficients of each field node of `ks` against the segment's nodes start (no
+    /// shift; see [`Tables::row_start`]), and its length.
+    #[inline(always)]
+    pub fn rows4<'a>(
+        &'a self,
+        mesh: &'a Mesh,
+        tables: &'a Tables,
+        ks: [usize; 4],
+    ) -> impl Iterator<Item = (usize, [usize; 4], usize)> + 'a {
+        let ij = ks.map(|k| mesh.index[k]);
+        self.segs.iter().map(move |&(r, first, n)| {
+            let row = mesh.rows[r];
+            let (i0, j0) = (row.i0 + first as i64, row.j);
+            let b = ij.map(|(i, j)| tables.row_start(i, j, 0, i0, j0));
+            (row.start + first, b, n)
+        })
+    }
+
     /// Number of load nodes covered.
     pub fn len(&self) -> usize {
         self.segs.iter().map(|s| s.2).sum()
@@ -565,15 +584,10 @@ pub fn apply_tangential4(
             return unsafe { tangential4_avx2(mesh, tables, segs, px, py, ks) };
         }
     }
-    let ij = ks.map(|k| mesh.index[k]);
     let (t11, t22, t12) = (&tables.data[1], &tables.data[2], &tables.data[3]);
     let mut u = [0.0; 8];
-    for &(r, first, n) in &segs.segs {
-        let row = mesh.rows[r];
-        let a = row.start + first;
-        let (i0, j0) = (row.i0 + first as i64, row.j);
-        for (f, &(i, j)) in ij.iter().enumerate() {
-            let b = tables.row_start(i, j, 0, i0, j0);
+    for (a, bs, n) in segs.rows4(mesh, tables, ks) {
+        for (f, &b) in bs.iter().enumerate() {
             let (ux, uy) = crate::simd::generic::dot_tangential(
                 &t11[b..b + n],
                 &t12[b..b + n],
@@ -610,14 +624,9 @@ pub fn scatter_tangential4(
             return;
         }
     }
-    let ij = ks.map(|k| mesh.index[k]);
     let (t11, t22, t12) = (&tables.data[1], &tables.data[2], &tables.data[3]);
-    for &(r, first, n) in &segs.segs {
-        let row = mesh.rows[r];
-        let a = row.start + first;
-        let (i0, j0) = (row.i0 + first as i64, row.j);
-        for (f, &(i, j)) in ij.iter().enumerate() {
-            let b = tables.row_start(i, j, 0, i0, j0);
+    for (a, bs, n) in segs.rows4(mesh, tables, ks) {
+        for (f, &b) in bs.iter().enumerate() {
             crate::simd::generic::block_axpy(
                 &mut ax[a..a + n],
                 &mut ay[a..a + n],
@@ -652,7 +661,6 @@ unsafe fn tangential4_avx2(
     ks: [usize; 4],
 ) -> [f64; 8] {
     use std::arch::x86_64::*;
-    let ij = ks.map(|k| mesh.index[k]);
     let (t11, t22, t12) = (
         tables.data[1].as_ptr(),
         tables.data[2].as_ptr(),
@@ -660,11 +668,7 @@ unsafe fn tangential4_avx2(
     );
     let mut ux = [_mm256_setzero_pd(); 4];
     let mut uy = [_mm256_setzero_pd(); 4];
-    for &(r, first, n) in &segs.segs {
-        let row = mesh.rows[r];
-        let a = row.start + first;
-        let (i0, j0) = (row.i0 + first as i64, row.j);
-        let b = ij.map(|(i, j)| tables.row_start(i, j, 0, i0, j0));
+    for (a, b, n) in segs.rows4(mesh, tables, ks) {
         let (x, y) = (px.as_ptr().add(a), py.as_ptr().add(a));
         let mut i = 0;
         while i < n {
@@ -706,7 +710,6 @@ unsafe fn scatter4_avx2(
     ay: &mut [f64],
 ) {
     use std::arch::x86_64::*;
-    let ij = ks.map(|k| mesh.index[k]);
     let (t11, t22, t12) = (
         tables.data[1].as_ptr(),
         tables.data[2].as_ptr(),
@@ -714,11 +717,7 @@ unsafe fn scatter4_avx2(
     );
     let pxv = p.map(|v| _mm256_set1_pd(v[0]));
     let pyv = p.map(|v| _mm256_set1_pd(v[1]));
-    for &(r, first, n) in &segs.segs {
-        let row = mesh.rows[r];
-        let a = row.start + first;
-        let (i0, j0) = (row.i0 + first as i64, row.j);
-        let b = ij.map(|(i, j)| tables.row_start(i, j, 0, i0, j0));
+    for (a, b, n) in segs.rows4(mesh, tables, ks) {
         let (x, y) = (ax.as_mut_ptr().add(a), ay.as_mut_ptr().add(a));
         let mut i = 0;
         while i < n {

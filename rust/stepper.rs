@@ -703,7 +703,7 @@ impl Stepper {
         let mut anderson: Option<(Vec<usize>, Anderson)> = None;
         let mut last_residual = f64::INFINITY;
         let (mut ssx, mut ssy) = (Vec::<f64>::new(), Vec::<f64>::new());
-        // Four nodes of `list` from `at` on (the last group padded with its first node).
+        // The first four nodes of `list`, padded with its first (a short last group).
         let four = |list: &[usize]| [0, 1, 2, 3].map(|i| list.get(i).copied().unwrap_or(list[0]));
         // The stick set's row segments, until it changes.
         let mut segs_st: Option<Segments> = None;
