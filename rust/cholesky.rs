@@ -100,6 +100,53 @@ impl Cholesky {
         true
     }
 
+    /// Append two rows/columns at once (a node's x and y rows): `col_a`, `col_b` = A[new, 0..n]
+    /// of each, `diag` = (A_aa, A_ab, A_bb) of the new 2×2 block. The same factor as `push(a)`
+    /// then `push(b)`, with one forward substitution for both columns (the factor read once).
+    /// False (factor unchanged) if the extension is not numerically positive definite.
+    pub fn push2(&mut self, col_a: &[f64], col_b: &[f64], diag: (f64, f64, f64)) -> bool {
+        debug_assert!(col_a.len() == self.n && col_b.len() == self.n);
+        let (mut la, mut lb) = (col_a.to_vec(), col_b.to_vec());
+        #[cfg(target_arch = "x86_64")]
+        let done = if simd::has_avx2_fma() {
+            // SAFETY: both features detected at run time just above.
+            unsafe { self.forward2_avx2(&mut la, &mut lb) };
+            true
+        } else {
+            false
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = false;
+        if !done {
+            self.forward2_with(&mut la, &mut lb, &Portable);
+        }
+        let (daa, dab, dbb) = diag;
+        let piv_a = daa - simd::dot(&la, &la);
+        if !piv_a.is_finite() || piv_a <= PIVOT_FLOOR * daa.abs() {
+            return false;
+        }
+        let lam_a = piv_a.sqrt();
+        // Row b against the new row a: (A_ab − l_a·l_b)/λ_a.
+        let lba = (dab - simd::dot(&la, &lb)) / lam_a;
+        let piv_b = dbb - simd::dot(&lb, &lb) - lba * lba;
+        if !piv_b.is_finite() || piv_b <= PIVOT_FLOOR * dbb.abs() {
+            return false;
+        }
+        let lam_b = piv_b.sqrt();
+        let n = self.n;
+        self.l.truncate(Self::off(n));
+        self.l.extend_from_slice(&la);
+        self.l.push(lam_a);
+        self.l.extend_from_slice(&lb);
+        self.l.push(lba);
+        self.l.push(lam_b);
+        self.inv.truncate(n);
+        self.inv.push(1.0 / lam_a);
+        self.inv.push(1.0 / lam_b);
+        self.n = n + 2;
+        true
+    }
+
     /// Remove row/column `k` (0-based); the remaining order is kept.
     pub fn remove(&mut self, k: usize) {
         assert!(
@@ -251,6 +298,47 @@ impl Cholesky {
         self.forward_with(b, &Avx2);
     }
 
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn forward2_avx2(&self, b: &mut [f64], c: &mut [f64]) {
+        self.forward2_with(b, c, &Avx2);
+    }
+
+    /// L y = b and L z = c in place, four rows per sweep over both.
+    #[inline(always)]
+    fn forward2_with(&self, b: &mut [f64], c: &mut [f64], k: &impl Kernels) {
+        let n = self.n;
+        let nb = n / 4 * 4;
+        for i0 in (0..nb).step_by(4) {
+            let r = [
+                self.row(i0),
+                self.row(i0 + 1),
+                self.row(i0 + 2),
+                self.row(i0 + 3),
+            ];
+            let (sb, sc) = k.dot4x2(
+                [&r[0][..i0], &r[1][..i0], &r[2][..i0], &r[3][..i0]],
+                &b[..i0],
+                &c[..i0],
+            );
+            for a in 0..4 {
+                let i = i0 + a;
+                let (mut vb, mut vc) = (b[i] - sb[a], c[i] - sc[a]);
+                for m in 0..a {
+                    vb -= r[a][i0 + m] * b[i0 + m];
+                    vc -= r[a][i0 + m] * c[i0 + m];
+                }
+                b[i] = vb * self.inv[i];
+                c[i] = vc * self.inv[i];
+            }
+        }
+        for i in nb..n {
+            let r = self.row(i);
+            b[i] = (b[i] - k.dot(&r[..i], &b[..i])) * self.inv[i];
+            c[i] = (c[i] - k.dot(&r[..i], &c[..i])) * self.inv[i];
+        }
+    }
+
     #[inline(always)]
     fn forward_with(&self, b: &mut [f64], k: &impl Kernels) {
         let n = self.n;
@@ -322,6 +410,7 @@ impl Cholesky {
 trait Kernels {
     fn dot(&self, a: &[f64], b: &[f64]) -> f64;
     fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4];
+    fn dot4x2(&self, r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f64; 4]);
     fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]);
     fn axpy4(&self, y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]);
     /// a·b + c (one instruction with FMA; two roundings in the portable version, whose
@@ -337,6 +426,9 @@ impl Kernels for Portable {
     }
     fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
         simd::generic::dot4(r, x)
+    }
+    fn dot4x2(&self, r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f64; 4]) {
+        simd::generic::dot4x2(r, x, y)
     }
     fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]) {
         simd::generic::axpy(y, s, x)
@@ -364,6 +456,11 @@ impl Kernels for Avx2 {
     fn dot4(&self, r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
         // SAFETY: as above.
         unsafe { simd::dot4_avx2(r, x) }
+    }
+    #[inline(always)]
+    fn dot4x2(&self, r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f64; 4]) {
+        // SAFETY: as above.
+        unsafe { simd::dot4x2_avx2(r, x, y) }
     }
     #[inline(always)]
     fn axpy(&self, y: &mut [f64], s: f64, x: &[f64]) {
@@ -504,6 +601,62 @@ mod tests {
         f.remove(0);
         let idx: Vec<usize> = (1..13).collect();
         check_solves(&f, &sub(&a, 13, &idx), 12);
+    }
+
+    #[test]
+    fn paired_append_equals_two_single_appends() {
+        // Every order 0..13 (each remainder of the four-row blocks of both substitutions):
+        // push2 gives the entries of push + push, and solves.
+        let n = 16;
+        let a = spd(n);
+        for m in 0..n - 1 {
+            let (mut one, mut two) = (Cholesky::new(), Cholesky::new());
+            for i in 0..m {
+                let col: Vec<f64> = (0..i).map(|j| a[i * n + j]).collect();
+                assert!(one.push(&col, a[i * n + i]) && two.push(&col, a[i * n + i]));
+            }
+            let (ia, ib) = (m, m + 1);
+            let col_a: Vec<f64> = (0..m).map(|j| a[ia * n + j]).collect();
+            let col_b: Vec<f64> = (0..m).map(|j| a[ib * n + j]).collect();
+            let mut col_b1 = col_b.clone();
+            col_b1.push(a[ib * n + ia]);
+            assert!(one.push(&col_a, a[ia * n + ia]) && one.push(&col_b1, a[ib * n + ib]));
+            assert!(two.push2(
+                &col_a,
+                &col_b,
+                (a[ia * n + ia], a[ia * n + ib], a[ib * n + ib])
+            ));
+            assert_eq!(one.len(), two.len());
+            for (x, y) in one.l.iter().zip(&two.l) {
+                assert!((x - y).abs() <= 1e-13, "order {m}: {x} vs {y}");
+            }
+            let idx: Vec<usize> = (0..m + 2).collect();
+            check_solves(&two, &sub(&a, n, &idx), m + 2);
+            // The portable paired substitution equals two single ones.
+            let (mut b, mut c) = (col_a.clone(), col_b.clone());
+            let (mut b1, mut c1) = (col_a.clone(), col_b.clone());
+            let base = {
+                let mut f = Cholesky::new();
+                for i in 0..m {
+                    let col: Vec<f64> = (0..i).map(|j| a[i * n + j]).collect();
+                    assert!(f.push(&col, a[i * n + i]));
+                }
+                f
+            };
+            base.forward2_with(&mut b, &mut c, &Portable);
+            base.forward_with(&mut b1, &Portable);
+            base.forward_with(&mut c1, &Portable);
+            assert!(b
+                .iter()
+                .zip(&b1)
+                .chain(c.iter().zip(&c1))
+                .all(|(x, y)| x == y));
+        }
+        // A singular second row is refused and leaves the factor as it was.
+        let mut f = Cholesky::new();
+        assert!(f.push(&[], 2.0));
+        assert!(!f.push2(&[1.0], &[1.0], (1.0, 1.0, 1.0)));
+        assert_eq!(f.len(), 1);
     }
 
     #[test]

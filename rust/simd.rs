@@ -68,6 +68,19 @@ pub fn dot4(r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     generic::dot4(r, x)
 }
 
+/// [`dot4`] against two vectors at once (each row read once): ([r_k · x], [r_k · y]).
+#[inline]
+pub fn dot4x2(r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f64; 4]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if has_avx2_fma() {
+            // SAFETY: as in `dot`.
+            return unsafe { dot4x2_avx2(r, x, y) };
+        }
+    }
+    generic::dot4x2(r, x, y)
+}
+
 /// y += Σ_k s_k r_k over y's length (y read and written once; each r_k at least as long).
 #[inline]
 pub fn axpy4(y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
@@ -348,6 +361,42 @@ pub unsafe fn dot4_avx2(r: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
 }
 
 /// # Safety
+/// The CPU must have AVX2 and FMA; every `r[k]` at least as long as `x`, `y` as long as `x`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn dot4x2_avx2(r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f64; 4]) {
+    let n = x.len();
+    assert!(
+        y.len() >= n && r.iter().all(|v| v.len() >= n),
+        "dot4x2: a row or y shorter than x"
+    );
+    let (px, py) = (x.as_ptr(), y.as_ptr());
+    let p = r.map(|v| v.as_ptr());
+    let mut sx = [_mm256_setzero_pd(); 4];
+    let mut sy = [_mm256_setzero_pd(); 4];
+    let mut i = 0;
+    while i < n {
+        let full = i + 4 <= n;
+        let m = tail_mask((n - i).min(3));
+        let ld = |q: *const f64| {
+            if full {
+                _mm256_loadu_pd(q.add(i))
+            } else {
+                _mm256_maskload_pd(q.add(i), m)
+            }
+        };
+        let (xv, yv) = (ld(px), ld(py));
+        for k in 0..4 {
+            let rv = ld(p[k]);
+            sx[k] = _mm256_fmadd_pd(rv, xv, sx[k]);
+            sy[k] = _mm256_fmadd_pd(rv, yv, sy[k]);
+        }
+        i += 4;
+    }
+    (sx.map(|v| hsum(v)), sy.map(|v| hsum(v)))
+}
+
+/// # Safety
 /// The CPU must have AVX2 and FMA; every `r[k]` at least as long as `y`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -423,6 +472,10 @@ pub mod generic {
             dot(&r[2][..n], x),
             dot(&r[3][..n], x),
         ]
+    }
+
+    pub fn dot4x2(r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f64; 4]) {
+        (dot4(r, x), dot4(r, &y[..x.len()]))
     }
 
     pub fn axpy4(y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
@@ -514,6 +567,13 @@ mod tests {
             let (f4, g4) = (dot4(r4, &e), generic::dot4(r4, &e));
             for k in 0..4 {
                 assert!(close(f4[k], g4[k], scale), "dot4 n={n}");
+            }
+            let (f4x, f4y) = dot4x2(r4, &e, &a);
+            let (g4x, g4y) = generic::dot4x2(r4, &e, &a);
+            for k in 0..4 {
+                assert!(close(f4x[k], g4x[k], scale), "dot4x2 x n={n}");
+                assert!(close(f4y[k], g4y[k], scale), "dot4x2 y n={n}");
+                assert!(close(f4x[k], g4[k], scale), "dot4x2 = dot4 n={n}");
             }
             let mut y4 = vec_of(n + 3, 9.9);
             let mut y4g = y4.clone();

@@ -454,14 +454,15 @@ impl Stepper {
     }
 
     fn stick_push(&mut self, k: &Kernel, q: usize) -> bool {
-        let cx = self.stick_column(k, q, 0);
-        if !self.tf.push(&cx, k.tables.get(Block::B11, 0, 0)) {
-            return false;
-        }
-        let mut cy = self.stick_column(k, q, 1);
-        cy.push(k.tables.get(Block::B12, 0, 0));
-        if !self.tf.push(&cy, k.tables.get(Block::B22, 0, 0)) {
-            self.tf.remove(self.tf.len() - 1);
+        // Both rows of the node with one forward substitution (the factor read once).
+        let (cx, cy) = (self.stick_column(k, q, 0), self.stick_column(k, q, 1));
+        let t = &k.tables;
+        let diag = (
+            t.get(Block::B11, 0, 0),
+            t.get(Block::B12, 0, 0),
+            t.get(Block::B22, 0, 0),
+        );
+        if !self.tf.push2(&cx, &cy, diag) {
             return false;
         }
         self.sset.push(q);

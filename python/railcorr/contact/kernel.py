@@ -709,8 +709,9 @@ class TransientRolling:
     equal to the tolerance (docs/contact-kernel.md):
 
     * ``"active-set"``: the compiled stepper (``_core.TransientStepper``), which keeps the contact
-      and stick sets with Cholesky factors, so a step is a few direct solves (1.5–9× faster than
-      the iterative one, docs/benchmarks.md), with memory growing as N²;
+      and stick sets with Cholesky factors, so a step is a few direct solves (5–9× faster than
+      the iterative one on a corrugated rail, 1–4× on a smooth one, 1.6–3.7× in a start-up from
+      rest on large areas: docs/benchmarks.md), with memory growing as N²;
     * ``"iterative"``: PK conjugate gradients + projected Gauss–Seidel, warm-started from the
       previous step (O(N) memory);
     * ``"auto"`` (default): active-set up to :data:`ACTIVE_SET_MAX_NODES` nodes, else iterative.
