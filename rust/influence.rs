@@ -579,8 +579,8 @@ pub fn apply_tangential4(
     {
         if tables.avx2_fma {
             // SAFETY: `avx2_fma` is set only after run-time detection of both features; the
-            // segments lie inside the arrays (checked above) and the table slices inside the
-            // tables (every offset between two inner nodes is stored).
+            // segments lie inside the arrays (checked above), the table slices inside the
+            // tables (checked per segment in the kernel).
             return unsafe { tangential4_avx2(mesh, tables, segs, px, py, ks) };
         }
     }
@@ -668,7 +668,10 @@ unsafe fn tangential4_avx2(
     );
     let mut ux = [_mm256_setzero_pd(); 4];
     let mut uy = [_mm256_setzero_pd(); 4];
+    let len = tables.data[1].len();
     for (a, b, n) in segs.rows4(mesh, tables, ks) {
+        // (the raw loads below need the slices inside the tables: a bug otherwise, not input)
+        assert!(b.iter().all(|&s| s + n <= len), "table slice out of range");
         let (x, y) = (px.as_ptr().add(a), py.as_ptr().add(a));
         let mut i = 0;
         while i < n {
@@ -717,7 +720,9 @@ unsafe fn scatter4_avx2(
     );
     let pxv = p.map(|v| _mm256_set1_pd(v[0]));
     let pyv = p.map(|v| _mm256_set1_pd(v[1]));
+    let len = tables.data[1].len();
     for (a, b, n) in segs.rows4(mesh, tables, ks) {
+        assert!(b.iter().all(|&s| s + n <= len), "table slice out of range");
         let (x, y) = (ax.as_mut_ptr().add(a), ay.as_mut_ptr().add(a));
         let mut i = 0;
         while i < n {
