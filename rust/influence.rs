@@ -660,6 +660,7 @@ unsafe fn tangential4_avx2(
     py: &[f64],
     ks: [usize; 4],
 ) -> [f64; 8] {
+    use crate::simd::load4;
     use std::arch::x86_64::*;
     let (t11, t22, t12) = (
         tables.data[1].as_ptr(),
@@ -675,15 +676,7 @@ unsafe fn tangential4_avx2(
         let (x, y) = (px.as_ptr().add(a), py.as_ptr().add(a));
         let mut i = 0;
         while i < n {
-            let full = i + 4 <= n;
-            let m = crate::simd::tail_mask((n - i).min(3));
-            let ld = |p: *const f64| {
-                if full {
-                    _mm256_loadu_pd(p.add(i))
-                } else {
-                    _mm256_maskload_pd(p.add(i), m)
-                }
-            };
+            let ld = |p: *const f64| load4(p, i, n);
             let (xv, yv) = (ld(x), ld(y));
             for f in 0..4 {
                 let (c11, c12, c22) = (ld(t11.add(b[f])), ld(t12.add(b[f])), ld(t22.add(b[f])));
@@ -712,6 +705,7 @@ unsafe fn scatter4_avx2(
     ax: &mut [f64],
     ay: &mut [f64],
 ) {
+    use crate::simd::{load4, store4};
     use std::arch::x86_64::*;
     let (t11, t22, t12) = (
         tables.data[1].as_ptr(),
@@ -726,28 +720,15 @@ unsafe fn scatter4_avx2(
         let (x, y) = (ax.as_mut_ptr().add(a), ay.as_mut_ptr().add(a));
         let mut i = 0;
         while i < n {
-            let full = i + 4 <= n;
-            let m = crate::simd::tail_mask((n - i).min(3));
-            let ld = |p: *const f64| {
-                if full {
-                    _mm256_loadu_pd(p.add(i))
-                } else {
-                    _mm256_maskload_pd(p.add(i), m)
-                }
-            };
+            let ld = |p: *const f64| load4(p, i, n);
             let (mut vx, mut vy) = (ld(x), ld(y));
             for f in 0..4 {
                 let (c11, c12, c22) = (ld(t11.add(b[f])), ld(t12.add(b[f])), ld(t22.add(b[f])));
                 vx = _mm256_fmadd_pd(c12, pyv[f], _mm256_fmadd_pd(c11, pxv[f], vx));
                 vy = _mm256_fmadd_pd(c22, pyv[f], _mm256_fmadd_pd(c12, pxv[f], vy));
             }
-            if full {
-                _mm256_storeu_pd(x.add(i), vx);
-                _mm256_storeu_pd(y.add(i), vy);
-            } else {
-                _mm256_maskstore_pd(x.add(i), m, vx);
-                _mm256_maskstore_pd(y.add(i), m, vy);
-            }
+            store4(x, i, n, vx);
+            store4(y, i, n, vy);
             i += 4;
         }
     }

@@ -144,6 +144,29 @@ pub(crate) unsafe fn tail_mask(r: usize) -> __m256i {
     _mm256_loadu_si256(TAIL[r].as_ptr().cast())
 }
 
+/// The four values at `p[i..]`, those at or past `n` read as zero without touching their
+/// memory (a masked load for the tail of a row).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn load4(p: *const f64, i: usize, n: usize) -> __m256d {
+    if i + 4 <= n {
+        _mm256_loadu_pd(p.add(i))
+    } else {
+        _mm256_maskload_pd(p.add(i), tail_mask(n - i))
+    }
+}
+
+/// Store `v` at `p[i..]`, the lanes at or past `n` left untouched.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) unsafe fn store4(p: *mut f64, i: usize, n: usize, v: __m256d) {
+    if i + 4 <= n {
+        _mm256_storeu_pd(p.add(i), v)
+    } else {
+        _mm256_maskstore_pd(p.add(i), tail_mask(n - i), v)
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 pub(crate) unsafe fn hsum(v: __m256d) -> f64 {
@@ -376,18 +399,9 @@ pub unsafe fn dot4x2_avx2(r: [&[f64]; 4], x: &[f64], y: &[f64]) -> ([f64; 4], [f
     let mut sy = [_mm256_setzero_pd(); 4];
     let mut i = 0;
     while i < n {
-        let full = i + 4 <= n;
-        let m = tail_mask((n - i).min(3));
-        let ld = |q: *const f64| {
-            if full {
-                _mm256_loadu_pd(q.add(i))
-            } else {
-                _mm256_maskload_pd(q.add(i), m)
-            }
-        };
-        let (xv, yv) = (ld(px), ld(py));
+        let (xv, yv) = (load4(px, i, n), load4(py, i, n));
         for k in 0..4 {
-            let rv = ld(p[k]);
+            let rv = load4(p[k], i, n);
             sx[k] = _mm256_fmadd_pd(rv, xv, sx[k]);
             sy[k] = _mm256_fmadd_pd(rv, yv, sy[k]);
         }
