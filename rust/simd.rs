@@ -94,19 +94,6 @@ pub fn axpy4(y: &mut [f64], s: [f64; 4], r: [&[f64]; 4]) {
     generic::axpy4(y, s, r)
 }
 
-/// The 2×2-block product of a symmetric tangential row: (Σ a11 x + a12 y, Σ a12 x + a22 y).
-#[inline]
-pub fn dot_tangential(a11: &[f64], a12: &[f64], a22: &[f64], x: &[f64], y: &[f64]) -> (f64, f64) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if has_avx2_fma() {
-            // SAFETY: as in `dot`.
-            return unsafe { dot_tangential_avx2(a11, a12, a22, x, y) };
-        }
-    }
-    generic::dot_tangential(a11, a12, a22, x, y)
-}
-
 /// The 2×2-block rank-one update of a shift pair, sx += m11 dx + m12 dy, sy += m12 dx + m22 dy,
 /// with the coefficients stored in single precision (the slip–slip block of the
 /// stepper's sweeps, which only steer the iteration: the shifts that decide convergence are
@@ -596,12 +583,17 @@ mod tests {
             for k in 0..n + 3 {
                 assert!(close(y4[k], y4g[k], 1.0), "axpy4 n={n} k={k}");
             }
-            let (lx, ly) = dot_tangential(&a, &b, &c, &d, &e);
-            let (gx, gy) = generic::dot_tangential(&a, &b, &c, &d, &e);
-            assert!(
-                close(lx, gx, scale) && close(ly, gy, scale),
-                "tangential n={n}"
-            );
+            // The 2×2-block row product (its AVX2 build serves `apply_tangential_at`).
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2_fma() {
+                // SAFETY: detected just above.
+                let (lx, ly) = unsafe { dot_tangential_avx2(&a, &b, &c, &d, &e) };
+                let (gx, gy) = generic::dot_tangential(&a, &b, &c, &d, &e);
+                assert!(
+                    close(lx, gx, scale) && close(ly, gy, scale),
+                    "tangential n={n}"
+                );
+            }
             // Updates, including that nothing past the common length is written.
             let mut y = vec_of(n + 3, 6.7);
             let mut yg = y.clone();

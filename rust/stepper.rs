@@ -1253,6 +1253,42 @@ mod tests {
     }
 
     #[test]
+    fn steady_rolling_on_a_smooth_rail_takes_about_one_pass_per_step() {
+        // Paper case on a smooth rail, once the start-up transient has died out (200 mm rolled,
+        // ~13 patch lengths): every step is the same problem, so the warm start is the solution
+        // to rounding. Extrapolating the slip directions' rounding-level turns (which the
+        // extrapolation's tolerance rule prevents) costs a second pass per step: measured 1.00
+        // tangential passes per step with the rule, 2.17 without.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.3).unwrap();
+        let roll = Rolling {
+            creep_x: 0.002,
+            creep_y: 0.0,
+            spin: 0.0,
+            friction: 0.35,
+        };
+        let h = h_at(&k, 0.0, 0.0);
+        let mut st = Stepper::new(&k);
+        for _ in 0..200 {
+            st.step(&k, &h, NormalLoad::Force(100e3), &roll, 1e-6, 5000, false)
+                .unwrap();
+        }
+        let s0 = st.stats;
+        let steps = 60;
+        let mut last = None;
+        for _ in 0..steps {
+            last = Some(
+                st.step(&k, &h, NormalLoad::Force(100e3), &roll, 1e-6, 5000, false)
+                    .unwrap(),
+            );
+        }
+        let per_step = (st.stats.tangential_passes - s0.tangential_passes) as f64 / steps as f64;
+        assert!(per_step <= 1.5, "{per_step} tangential passes per step");
+        assert_eq!(st.stats.tangential_fallbacks + st.stats.normal_fallbacks, 0);
+        let (_, tr) = last.unwrap();
+        assert!(tr.residual <= 1e-6 && tr.force_x < 0.0 && tr.stick_fraction > 0.0);
+    }
+
+    #[test]
     fn stepper_full_sliding_and_no_contact_and_reset() {
         let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
         let roll = Rolling {
