@@ -273,8 +273,34 @@ impl Cholesky {
         self.backward_with(b, &Portable);
     }
 
+    /// L y = b and L z = c in place (the factor read once for both).
+    pub fn forward2(&self, b: &mut [f64], c: &mut [f64]) {
+        debug_assert!(b.len() == self.n && c.len() == self.n);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if simd::has_avx2_fma() {
+                // SAFETY: both features detected at run time just above.
+                return unsafe { self.forward2_avx2(b, c) };
+            }
+        }
+        self.forward2_with(b, c, &Portable);
+    }
+
+    /// Lᵀ x = y in place (y: n values).
+    pub fn backward(&self, b: &mut [f64]) {
+        debug_assert_eq!(b.len(), self.n);
+        #[cfg(target_arch = "x86_64")]
+        {
+            if simd::has_avx2_fma() {
+                // SAFETY: both features detected at run time just above.
+                return unsafe { self.backward_avx2(b) };
+            }
+        }
+        self.backward_with(b, &Portable);
+    }
+
     /// L y = b in place (b: n values).
-    fn forward(&self, b: &mut [f64]) {
+    pub fn forward(&self, b: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         {
             if simd::has_avx2_fma() {
@@ -296,6 +322,12 @@ impl Cholesky {
     #[target_feature(enable = "avx2,fma")]
     unsafe fn forward_avx2(&self, b: &mut [f64]) {
         self.forward_with(b, &Avx2);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn backward_avx2(&self, b: &mut [f64]) {
+        self.backward_with(b, &Avx2);
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -657,6 +689,45 @@ mod tests {
         assert!(f.push(&[], 2.0));
         assert!(!f.push2(&[1.0], &[1.0], (1.0, 1.0, 1.0)));
         assert_eq!(f.len(), 1);
+    }
+
+    #[test]
+    fn split_substitutions_solve_the_system() {
+        // forward2 then backward on each right-hand side equals solve, dispatched and portable,
+        // for orders 0..13 (every remainder of the four-row blocks).
+        let n = 14;
+        let a = spd(n);
+        let mut f = Cholesky::new();
+        for m in 0..n {
+            let (mut b, mut c): (Vec<f64>, Vec<f64>) = (
+                (0..m).map(|i| (i as f64 * 0.9).sin() + 0.5).collect(),
+                (0..m).map(|i| 1.0 / (1.0 + i as f64)).collect(),
+            );
+            let (mut xb, mut xc) = (b.clone(), c.clone());
+            f.solve(&mut xb);
+            f.solve(&mut xc);
+            let (mut pb, mut pc) = (b.clone(), c.clone());
+            f.forward2(&mut b, &mut c);
+            f.backward(&mut b);
+            f.backward(&mut c);
+            f.forward2_with(&mut pb, &mut pc, &Portable);
+            f.backward_with(&mut pb, &Portable);
+            f.backward_with(&mut pc, &Portable);
+            for (x, y) in b.iter().chain(&c).zip(xb.iter().chain(&xc)) {
+                assert!(
+                    (x - y).abs() <= 1e-13 * y.abs().max(1.0),
+                    "order {m}: {x} vs {y}"
+                );
+            }
+            for (x, y) in pb.iter().chain(&pc).zip(xb.iter().chain(&xc)) {
+                assert!(
+                    (x - y).abs() <= 1e-13 * y.abs().max(1.0),
+                    "order {m}: {x} vs {y}"
+                );
+            }
+            let col: Vec<f64> = (0..m).map(|j| a[m * n + j]).collect();
+            assert!(f.push(&col, a[m * n + m]));
+        }
     }
 
     #[test]

@@ -8,7 +8,9 @@
 //!   then a direct solve, D_CC p = δ − h_C (δ from the prescribed force: p = δ z₁ − z₂ with
 //!   z₁ = D_CC⁻¹ 1, z₂ = D_CC⁻¹ h_C). A primal–dual active-set loop drops nodes with p < 0 and
 //!   admits nodes with a negative gap (only nodes with h − δ < 0 can penetrate, the
-//!   displacements being positive), each change an O(n²) update of the factor;
+//!   displacements being positive), each change an O(n²) update of the factor; it starts from
+//!   the last step's set, changed where the last two steps' gaps and pressures, extrapolated,
+//!   change sign;
 //! * the stick set with the factor of the tangential 2×2-block matrix restricted to it. With the
 //!   slip tractions p_I = g_I e_I (g = μ p_z, e_I the slip direction), the stick tractions solve
 //!   D_St,St p_St = −b_St − D_St,Sl p_Sl (S = 0 in stick, b = W − u′ of eqs 8–9); from the slip
@@ -58,6 +60,13 @@ const ANDERSON_DEPTH: usize = 4;
 /// the slow mode being the stick–slip coupling that only the stick solve corrects).
 const SLIP_SWEEPS: usize = 2;
 
+/// Under-relaxation of the sweeps' traction updates (the new traction is p + ω (p_GS − p),
+/// put back on the traction bound). The sweeps hold the stick tractions fixed, which respond
+/// against a slip node's turn, so the full Gauss–Seidel step overshoots. Measured tangential
+/// passes per step (paper case, corrugated; l = 1 / 0.5 mm): tol 1e-6 5.53 / 6.71 at ω = 1,
+/// 5.40 / 6.32 at 0.8, 5.50 / 6.18 at 0.7, 5.95 / 6.60 at 0.5, 6.15 / 7.54 at 1.2.
+const SLIP_RELAXATION: f64 = 0.8;
+
 const NONE: usize = usize::MAX;
 
 /// The tables of the slip–slip block's three parts, in its order (xx, xy, yy).
@@ -87,12 +96,19 @@ pub struct Stepper {
     n: usize,
     /// (l, half-length, half-width, E, ν) of the kernel the factors belong to.
     kernel_id: [f64; 5],
-    // Normal problem: contact set (factor order), node -> position, factor, z1 = D_CC⁻¹ 1.
+    // Normal problem: contact set (factor order), its factor D_CC = L Lᵀ, w1 = L⁻¹ 1.
     cset: NodeSet,
     nf: Cholesky,
-    z1: Vec<f64>,
-    z1_ok: bool,
+    w1: Vec<f64>,
+    w1_ok: bool,
     pressure: Vec<f64>,
+    /// Pressure of the step before the last (for the contact-set prediction).
+    pressure_prev: Vec<f64>,
+    /// Gap at the last step's admission candidates, and at the step's before (NaN elsewhere).
+    gap_last: Vec<f64>,
+    gap_prev: Vec<f64>,
+    /// Whether to guess each step's contact set (off only in the tests that measure the guess).
+    predict: bool,
     // Tangential problem: stick set (factor order, 2 rows per node: x then y), slip directions.
     sset: NodeSet,
     tf: Cholesky,
@@ -158,9 +174,13 @@ impl Stepper {
             kernel_id: [0.0; 5],
             cset: NodeSet::new(n),
             nf: Cholesky::new(),
-            z1: Vec::new(),
-            z1_ok: false,
+            w1: Vec::new(),
+            w1_ok: false,
             pressure: vec![0.0; n],
+            pressure_prev: vec![0.0; n],
+            gap_last: vec![f64::NAN; n],
+            gap_prev: vec![f64::NAN; n],
+            predict: true,
             sset: NodeSet::new(n),
             tf: Cholesky::new(),
             dir_x: vec![0.0; n],
@@ -241,7 +261,7 @@ impl Stepper {
         if !self.nf.factor(&a, m) {
             self.cset.clear();
         }
-        self.z1_ok = false;
+        self.w1_ok = false;
         self.stats.refactorisations += 1;
     }
 
@@ -306,34 +326,48 @@ impl Stepper {
                 max_iter,
             )?;
             self.rebuild_normal(k, &r.contact);
+            self.forget_normal_history();
             self.pressure.copy_from_slice(&r.pressure);
             return Ok(self.with_gap(k, r, h, want_gap));
+        }
+        if self.predict {
+            self.predict_contact(k);
         }
         let dself = k.tables.get(Block::B33, 0, 0);
         let area = k.mesh.node_area();
         let mut p = vec![0.0; n];
-        let mut z2: Vec<f64> = Vec::new();
+        let mut y: Vec<f64> = Vec::new();
+        let mut cand_gap: Vec<(usize, f64)> = Vec::new();
         for pass in 1..=MAX_OUTER {
             self.stats.normal_passes += 1;
             let m = self.cset.len();
-            z2.clear();
-            z2.extend(self.cset.iter().map(|&q| h[q]));
-            self.nf.solve(&mut z2);
-            if !self.z1_ok {
-                self.z1.clear();
-                self.z1.resize(m, 1.0);
-                self.nf.solve(&mut self.z1);
-                self.z1_ok = true;
+            // p = D_CC⁻¹ (δ − h_C) = L⁻ᵀ (δ w1 − w2) with w1 = L⁻¹ 1, w2 = L⁻¹ h_C; a prescribed
+            // force fixes δ by 1ᵀ p = F/A: δ = (F/A + w1·w2) / (w1·w1). Two forward
+            // substitutions in one sweep over the factor and one backward, where z1 = D⁻¹ 1
+            // and z2 = D⁻¹ h, solved apart, read it four times after each set change.
+            y.clear();
+            y.extend(self.cset.iter().map(|&q| h[q]));
+            if self.w1_ok {
+                self.nf.forward(&mut y);
+            } else {
+                self.w1.clear();
+                self.w1.resize(m, 1.0);
+                self.nf.forward2(&mut self.w1, &mut y);
+                self.w1_ok = true;
             }
             let delta = match load {
                 NormalLoad::Approach(d) => d,
                 NormalLoad::Force(f) => {
-                    (f / area + z2.iter().sum::<f64>()) / self.z1.iter().sum::<f64>()
+                    (f / area + simd::dot(&self.w1, &y)) / simd::dot(&self.w1, &self.w1)
                 }
             };
+            for (v, &w) in y.iter_mut().zip(&self.w1) {
+                *v = delta * w - *v;
+            }
+            self.nf.backward(&mut y);
             p.iter_mut().for_each(|v| *v = 0.0);
             for (a, &q) in self.cset.iter().enumerate() {
-                p[q] = delta * self.z1[a] - z2[a];
+                p[q] = y[a];
             }
             let pmax = p.iter().copied().fold(0.0, f64::max);
             if pmax.is_nan() || pmax <= 0.0 || !delta.is_finite() {
@@ -354,6 +388,7 @@ impl Stepper {
             let segs = Segments::from_mask(&k.mesh, &mask);
             let tab = &k.tables.data[Block::B33 as usize];
             let mut admit: Vec<(f64, usize)> = Vec::new();
+            cand_gap.clear();
             let candidates: Vec<usize> = (0..n).filter(|&q| !mask[q] && h[q] < delta).collect();
             for (q, u) in
                 candidates
@@ -361,6 +396,7 @@ impl Stepper {
                     .zip(apply_many(&k.mesh, tab, &k.tables, &segs, &p, &candidates))
             {
                 let e = u + h[*q] - delta;
+                cand_gap.push((*q, e));
                 let r = (-e / dself).max(0.0) / pmax;
                 residual = residual.max(r);
                 if r > tol {
@@ -371,6 +407,12 @@ impl Stepper {
                 for v in p.iter_mut() {
                     *v = v.max(0.0);
                 }
+                std::mem::swap(&mut self.gap_last, &mut self.gap_prev);
+                self.gap_last.iter_mut().for_each(|v| *v = f64::NAN);
+                for &(q, e) in &cand_gap {
+                    self.gap_last[q] = e;
+                }
+                std::mem::swap(&mut self.pressure_prev, &mut self.pressure);
                 self.pressure.copy_from_slice(&p);
                 let gap = Vec::new();
                 let r = finish(k, p, gap, delta, pass, residual);
@@ -389,7 +431,7 @@ impl Stepper {
                     break;
                 }
             }
-            self.z1_ok = false;
+            self.w1_ok = false;
             if !ok || self.cset.is_empty() {
                 break;
             }
@@ -402,8 +444,53 @@ impl Stepper {
         let warm = p.iter().any(|&v| v > 0.0);
         let r = solve_normal(k, h, load, warm.then_some(&p[..]), tol, max_iter)?;
         self.rebuild_normal(k, &r.contact);
+        self.forget_normal_history();
         self.pressure.copy_from_slice(&r.pressure);
         Ok(self.with_gap(k, r, h, want_gap))
+    }
+
+    /// Guess the step's contact set before its first pass, from the last two steps: admit the
+    /// nodes whose gap, extrapolated linearly, is negative (deepest first), drop those whose
+    /// pressure, extrapolated, is. The patch moves smoothly over the rail, so the guess is
+    /// mostly right, and the first pass is then the last: measured 1.55 -> 1.18 normal passes
+    /// per step at l = 1 mm, 1.89 -> 1.22 at 0.5 mm (corrugated rail), for 0.1–0.3 more factor
+    /// updates from wrong guesses. Only a starting set: the passes decide, as before.
+    fn predict_contact(&mut self, k: &Kernel) {
+        let drop: Vec<usize> = self
+            .cset
+            .iter()
+            .copied()
+            .filter(|&q| {
+                self.pressure_prev[q] > 0.0 && 2.0 * self.pressure[q] - self.pressure_prev[q] < 0.0
+            })
+            .collect();
+        let mut admit: Vec<(f64, usize)> = (0..self.n)
+            .filter_map(|q| {
+                let e = 2.0 * self.gap_last[q] - self.gap_prev[q];
+                // (NaN where either gap is unknown: not compared below zero)
+                (e < 0.0 && !self.cset.contains(q)).then_some((e, q))
+            })
+            .collect();
+        if drop.is_empty() && admit.is_empty() {
+            return;
+        }
+        for q in drop.into_iter().rev() {
+            self.normal_remove(q);
+        }
+        admit.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, q) in admit {
+            if !self.normal_push(k, q) {
+                break;
+            }
+        }
+        self.w1_ok = false;
+    }
+
+    /// No usable history for the prediction (after a cold start or a fallback).
+    fn forget_normal_history(&mut self) {
+        self.gap_last.iter_mut().for_each(|v| *v = f64::NAN);
+        self.gap_prev.iter_mut().for_each(|v| *v = f64::NAN);
+        self.pressure_prev.iter_mut().for_each(|v| *v = 0.0);
     }
 
     /// Fill (or clear) the full gap e = D33 p + h − δ of a normal result.
@@ -849,13 +936,25 @@ impl Stepper {
                     if v == 0.0 {
                         continue;
                     }
-                    let iv = 1.0 / v;
-                    self.dir_x[q] = vx * iv;
-                    self.dir_y[q] = vy * iv;
-                    let sc = if v > g[q] { g[q] * iv } else { 1.0 };
-                    let (dx, dy) = (vx * sc - tx, vy * sc - ty);
-                    px[q] = vx * sc;
-                    py[q] = vy * sc;
+                    // The relaxed update keeps the projected one's magnitude (g in slip).
+                    let mag = v.min(g[q]);
+                    let sc = mag / v;
+                    let (wx, wy) = (
+                        tx + SLIP_RELAXATION * (vx * sc - tx),
+                        ty + SLIP_RELAXATION * (vy * sc - ty),
+                    );
+                    let w = (wx * wx + wy * wy).sqrt();
+                    if w == 0.0 {
+                        continue;
+                    }
+                    let iw = 1.0 / w;
+                    let (ex, ey) = (wx * iw, wy * iw);
+                    self.dir_x[q] = ex;
+                    self.dir_y[q] = ey;
+                    let (nx, ny) = (ex * mag, ey * mag);
+                    let (dx, dy) = (nx - tx, ny - ty);
+                    px[q] = nx;
+                    py[q] = ny;
                     // S at every slip node for the next sweep; in the last one only at the
                     // nodes still to come (S is recomputed from scratch at the next pass).
                     let a0 = if sweep + 1 < nsw { 0 } else { a + 1 };
@@ -1250,6 +1349,56 @@ mod tests {
         let (dp, dt, st) = compare(&k, 24, |_| NormalLoad::Approach(8e-5), roll, 5e-6, 1e-9);
         assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e} {:?}", st.stats);
         check_caches(&st, &k);
+    }
+
+    #[test]
+    fn the_contact_set_guess_saves_normal_passes_and_changes_no_result() {
+        // Paper case over a corrugated rail, once started: with the guess from the last two
+        // steps most steps take one normal pass (measured 1.18 per step against 1.55 without,
+        // l = 1 mm, 400 steps); the passes still decide, so both give the same solution.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.3).unwrap();
+        let roll = Rolling {
+            creep_x: 0.002,
+            creep_y: 0.0,
+            spin: 0.0,
+            friction: 0.35,
+        };
+        let run = |predict: bool| {
+            let mut st = Stepper::new(&k);
+            st.predict = predict;
+            let mut out = Vec::new();
+            let mut s0 = st.stats;
+            for s in 1..=120 {
+                if s == 41 {
+                    s0 = st.stats;
+                }
+                let h = h_at(&k, s as f64 * k.mesh.l, 10e-6);
+                let (nr, _) = st
+                    .step(&k, &h, NormalLoad::Force(100e3), &roll, 1e-9, 5000, false)
+                    .unwrap();
+                assert!(nr.residual <= 1e-9);
+                out.push(nr);
+            }
+            assert_eq!(st.stats.normal_fallbacks + st.stats.tangential_fallbacks, 0);
+            let passes = (st.stats.normal_passes - s0.normal_passes) as f64 / 80.0;
+            (passes, out)
+        };
+        let (with, a) = run(true);
+        let (without, b) = run(false);
+        assert!(
+            with <= 1.35 && without >= 1.4,
+            "{with} / {without} passes per step"
+        );
+        for (ra, rb) in a.iter().zip(&b) {
+            assert_eq!(ra.contact, rb.contact);
+            let dp = ra
+                .pressure
+                .iter()
+                .zip(&rb.pressure)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(dp <= 1e-9 * ra.max_pressure, "{dp:e}");
+        }
     }
 
     #[test]
