@@ -60,11 +60,14 @@ const ANDERSON_DEPTH: usize = 4;
 /// the slow mode being the stick–slip coupling that only the stick solve corrects).
 const SLIP_SWEEPS: usize = 2;
 
-/// Under-relaxation of the sweeps' traction updates (the new traction is p + ω (p_GS − p),
-/// put back on the traction bound). The sweeps hold the stick tractions fixed, which respond
-/// against a slip node's turn, so the full Gauss–Seidel step overshoots. Measured tangential
-/// passes per step (paper case, corrugated; l = 1 / 0.5 mm): tol 1e-6 5.53 / 6.71 at ω = 1,
-/// 5.40 / 6.32 at 0.8, 5.50 / 6.18 at 0.7, 5.95 / 6.60 at 0.5, 6.15 / 7.54 at 1.2.
+/// Under-relaxation of the sweeps: a slip node's update is Π(p − ω S/d), projected SOR with
+/// ω < 1. The sweeps hold the stick tractions fixed, which respond against a slip node's turn,
+/// so the full Gauss–Seidel step overshoots. Measured tangential passes per step (paper case,
+/// corrugated; l = 1 / 0.5 mm), tol 1e-6: 5.53 / 6.69 at ω = 1, 5.45 / 6.53 at 0.9,
+/// 5.45 / 6.43 at 0.8, 5.58 / 6.35 at 0.7, 5.80 / 6.31 at 0.6; tol 1e-10: 10.93 / 14.51 at 1,
+/// 10.85 / 13.46 at 0.8. (Relaxing after the projection, p + ω (Π(p − S/d) − p) put back on the
+/// bound, saves a few more passes, 5.40 / 6.32, but its second square root and division on the
+/// sweep's dependency chain cost more than they save at l = 1 mm.)
 const SLIP_RELAXATION: f64 = 0.8;
 
 const NONE: usize = usize::MAX;
@@ -796,6 +799,7 @@ impl Stepper {
         // The stick set's row segments, until it changes.
         let mut segs_st: Option<Segments> = None;
         let (mut slist, mut before, mut after) = (Vec::new(), Vec::new(), Vec::new());
+        let inv_dw = SLIP_RELAXATION * inv_d;
         for pass in 1..=MAX_OUTER {
             self.stats.tangential_passes += 1;
             // Slip tractions on the bound, stick tractions from the factor.
@@ -931,30 +935,18 @@ impl Stepper {
                 for (a, &q) in slist.iter().enumerate() {
                     let (tx, ty) = (px[q], py[q]);
                     // (multiplications by reciprocals: this is the sweep's dependency chain)
-                    let (vx, vy) = (tx - ssx[a] * inv_d, ty - ssy[a] * inv_d);
+                    let (vx, vy) = (tx - ssx[a] * inv_dw, ty - ssy[a] * inv_dw);
                     let v = (vx * vx + vy * vy).sqrt();
                     if v == 0.0 {
                         continue;
                     }
-                    // The relaxed update keeps the projected one's magnitude (g in slip).
-                    let mag = v.min(g[q]);
-                    let sc = mag / v;
-                    let (wx, wy) = (
-                        tx + SLIP_RELAXATION * (vx * sc - tx),
-                        ty + SLIP_RELAXATION * (vy * sc - ty),
-                    );
-                    let w = (wx * wx + wy * wy).sqrt();
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let iw = 1.0 / w;
-                    let (ex, ey) = (wx * iw, wy * iw);
-                    self.dir_x[q] = ex;
-                    self.dir_y[q] = ey;
-                    let (nx, ny) = (ex * mag, ey * mag);
-                    let (dx, dy) = (nx - tx, ny - ty);
-                    px[q] = nx;
-                    py[q] = ny;
+                    let iv = 1.0 / v;
+                    self.dir_x[q] = vx * iv;
+                    self.dir_y[q] = vy * iv;
+                    let sc = if v > g[q] { g[q] * iv } else { 1.0 };
+                    let (dx, dy) = (vx * sc - tx, vy * sc - ty);
+                    px[q] = vx * sc;
+                    py[q] = vy * sc;
                     // S at every slip node for the next sweep; in the last one only at the
                     // nodes still to come (S is recomputed from scratch at the next pass).
                     let a0 = if sweep + 1 < nsw { 0 } else { a + 1 };
