@@ -55,6 +55,14 @@ pub const MAX_OUTER: usize = 40;
 /// History depth of the Anderson acceleration of the slip-direction sweeps.
 const ANDERSON_DEPTH: usize = 4;
 
+/// Mixing β of that acceleration (next iterate x̄ + β f̄). With the under-relaxed sweeps
+/// ([`SLIP_RELAXATION`]) a slightly longer step pays: tangential passes per step (paper case,
+/// corrugated, l = 1 / 0.5 mm) at tol 1e-6 5.46 / 6.43 with β = 1, 5.28 / 6.31 at 1.1,
+/// 5.23 / 6.29 at 1.15, 5.29 / 6.29 at 1.3, 5.63 / 6.55 at 0.8; at tol 1e-10 10.85 / 13.46 at
+/// β = 1 and 1.15, 11.02 / 13.82 at 1.3; at 1e-4 (1 mm) 3.18 → 3.05; smooth rail (0.5 mm)
+/// 2.86 → 2.80.
+const ANDERSON_MIXING: f64 = 1.15;
+
 /// Gauss–Seidel sweeps over the slip nodes per pass (measured, paper case at 1 mm, tol 1e-6:
 /// 1 / 2 / 3 sweeps take 8.2 / 6.3 / 5.8 passes per step; the third costs more than it saves,
 /// the slow mode being the stick–slip coupling that only the stick solve corrects).
@@ -966,7 +974,8 @@ impl Stepper {
             last_residual = residual;
             if fixed_sets && !slist.is_empty() {
                 if anderson.as_ref().is_none_or(|(l, _)| *l != slist) {
-                    anderson = Some((slist.clone(), Anderson::new(2 * ns, ANDERSON_DEPTH)));
+                    let acc = Anderson::new(2 * ns, ANDERSON_DEPTH).with_mixing(ANDERSON_MIXING);
+                    anderson = Some((slist.clone(), acc));
                 }
                 if let Some((_, acc)) = anderson.as_mut() {
                     after.clear();
