@@ -115,9 +115,13 @@ pub struct Stepper {
     pressure: Vec<f64>,
     /// Pressure of the step before the last (for the contact-set prediction).
     pressure_prev: Vec<f64>,
-    /// Gap at the last step's admission candidates, and at the step's before (NaN elsewhere).
-    gap_last: Vec<f64>,
+    /// Gap at the last step's admission candidates (node, m), and this pass's list being filled.
+    gap_last: Vec<(usize, f64)>,
+    gap_now: Vec<(usize, f64)>,
+    /// Gap at the candidates of the step before the last, node-indexed (NaN elsewhere), and
+    /// those nodes (to reset them without sweeping all N).
     gap_prev: Vec<f64>,
+    gap_prev_nodes: Vec<usize>,
     /// Whether to guess each step's contact set (off only in the tests that measure the guess).
     predict: bool,
     // Tangential problem: stick set (factor order, 2 rows per node: x then y), slip directions.
@@ -189,8 +193,10 @@ impl Stepper {
             w1_ok: false,
             pressure: vec![0.0; n],
             pressure_prev: vec![0.0; n],
-            gap_last: vec![f64::NAN; n],
+            gap_last: Vec::new(),
+            gap_now: Vec::new(),
             gap_prev: vec![f64::NAN; n],
+            gap_prev_nodes: Vec::new(),
             predict: true,
             sset: NodeSet::new(n),
             tf: Cholesky::new(),
@@ -348,7 +354,6 @@ impl Stepper {
         let area = k.mesh.node_area();
         let mut p = vec![0.0; n];
         let mut y: Vec<f64> = Vec::new();
-        let mut cand_gap: Vec<(usize, f64)> = Vec::new();
         for pass in 1..=MAX_OUTER {
             self.stats.normal_passes += 1;
             let m = self.cset.len();
@@ -399,7 +404,7 @@ impl Stepper {
             let segs = Segments::from_mask(&k.mesh, &mask);
             let tab = &k.tables.data[Block::B33 as usize];
             let mut admit: Vec<(f64, usize)> = Vec::new();
-            cand_gap.clear();
+            self.gap_now.clear();
             let candidates: Vec<usize> = (0..n).filter(|&q| !mask[q] && h[q] < delta).collect();
             for (q, u) in
                 candidates
@@ -407,7 +412,7 @@ impl Stepper {
                     .zip(apply_many(&k.mesh, tab, &k.tables, &segs, &p, &candidates))
             {
                 let e = u + h[*q] - delta;
-                cand_gap.push((*q, e));
+                self.gap_now.push((*q, e));
                 let r = (-e / dself).max(0.0) / pmax;
                 residual = residual.max(r);
                 if r > tol {
@@ -418,11 +423,7 @@ impl Stepper {
                 for v in p.iter_mut() {
                     *v = v.max(0.0);
                 }
-                std::mem::swap(&mut self.gap_last, &mut self.gap_prev);
-                self.gap_last.iter_mut().for_each(|v| *v = f64::NAN);
-                for &(q, e) in &cand_gap {
-                    self.gap_last[q] = e;
-                }
+                self.shift_gap_history();
                 std::mem::swap(&mut self.pressure_prev, &mut self.pressure);
                 self.pressure.copy_from_slice(&p);
                 let gap = Vec::new();
@@ -475,11 +476,14 @@ impl Stepper {
                 self.pressure_prev[q] > 0.0 && 2.0 * self.pressure[q] - self.pressure_prev[q] < 0.0
             })
             .collect();
-        let mut admit: Vec<(f64, usize)> = (0..self.n)
-            .filter_map(|q| {
-                let e = 2.0 * self.gap_last[q] - self.gap_prev[q];
-                // (NaN where either gap is unknown: not compared below zero)
-                (e < 0.0 && !self.cset.contains(q)).then_some((e, q))
+        // (the last step's candidates were outside its contact set, which is the current one)
+        let mut admit: Vec<(f64, usize)> = self
+            .gap_last
+            .iter()
+            .filter_map(|&(q, e)| {
+                let e = 2.0 * e - self.gap_prev[q];
+                // (NaN where the earlier gap is unknown: not below zero)
+                (e < 0.0).then_some((e, q))
             })
             .collect();
         if drop.is_empty() && admit.is_empty() {
@@ -497,10 +501,27 @@ impl Stepper {
         self.w1_ok = false;
     }
 
+    /// At a converged step: the last step's gaps become the earlier ones, this step's
+    /// (`gap_now`) the last.
+    fn shift_gap_history(&mut self) {
+        for &q in &self.gap_prev_nodes {
+            self.gap_prev[q] = f64::NAN;
+        }
+        self.gap_prev_nodes.clear();
+        for &(q, e) in &self.gap_last {
+            self.gap_prev[q] = e;
+            self.gap_prev_nodes.push(q);
+        }
+        std::mem::swap(&mut self.gap_last, &mut self.gap_now);
+    }
+
     /// No usable history for the prediction (after a cold start or a fallback).
     fn forget_normal_history(&mut self) {
-        self.gap_last.iter_mut().for_each(|v| *v = f64::NAN);
-        self.gap_prev.iter_mut().for_each(|v| *v = f64::NAN);
+        self.gap_last.clear();
+        for &q in &self.gap_prev_nodes {
+            self.gap_prev[q] = f64::NAN;
+        }
+        self.gap_prev_nodes.clear();
         self.pressure_prev.iter_mut().for_each(|v| *v = 0.0);
     }
 
