@@ -282,21 +282,52 @@ impl Stepper {
         self.stats.refactorisations += 1;
     }
 
-    fn normal_push(&mut self, k: &Kernel, q: usize) -> bool {
+    /// Column of D33 between node q and the contact set, in factor order.
+    fn normal_column(&self, k: &Kernel, q: usize) -> Vec<f64> {
         let (i, j) = k.mesh.index[q];
-        let col: Vec<f64> = self
-            .cset
+        self.cset
             .iter()
             .map(|&b| {
                 let (ib, jb) = k.mesh.index[b];
                 k.tables.get(Block::B33, i - ib, j - jb)
             })
-            .collect();
+            .collect()
+    }
+
+    fn normal_push(&mut self, k: &Kernel, q: usize) -> bool {
+        let col = self.normal_column(k, q);
         if !self.nf.push(&col, k.tables.get(Block::B33, 0, 0)) {
             return false;
         }
         self.cset.push(q);
         self.stats.factor_updates += 1;
+        true
+    }
+
+    /// Admit `nodes` in this order, two at a time with one forward substitution
+    /// (`Cholesky::push2`: the factor read once per pair); a pair the paired append refuses
+    /// is tried node by node. False if a node could not be appended (factor not numerically
+    /// positive definite); the nodes before it are in.
+    fn normal_admit(&mut self, k: &Kernel, nodes: &[usize]) -> bool {
+        let d0 = k.tables.get(Block::B33, 0, 0);
+        for pair in nodes.chunks(2) {
+            if let [a, b] = *pair {
+                let (ca, cb) = (self.normal_column(k, a), self.normal_column(k, b));
+                let ((ia, ja), (ib, jb)) = (k.mesh.index[a], k.mesh.index[b]);
+                let dab = k.tables.get(Block::B33, ia - ib, ja - jb);
+                if self.nf.push2(&ca, &cb, (d0, dab, d0)) {
+                    self.cset.push(a);
+                    self.cset.push(b);
+                    self.stats.factor_updates += 2;
+                    continue;
+                }
+            }
+            for &q in pair {
+                if !self.normal_push(k, q) {
+                    return false;
+                }
+            }
+        }
         true
     }
 
@@ -436,13 +467,8 @@ impl Stepper {
             // The deepest penetrations first (a later one may be cured by an earlier one's load
             // in the next pass, but admitting all at once is what settles fastest).
             admit.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let mut ok = true;
-            for (_, q) in admit {
-                if !self.normal_push(k, q) {
-                    ok = false;
-                    break;
-                }
-            }
+            let nodes: Vec<usize> = admit.iter().map(|&(_, q)| q).collect();
+            let ok = self.normal_admit(k, &nodes);
             self.w1_ok = false;
             if !ok || self.cset.is_empty() {
                 break;
@@ -493,11 +519,8 @@ impl Stepper {
             self.normal_remove(q);
         }
         admit.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (_, q) in admit {
-            if !self.normal_push(k, q) {
-                break;
-            }
-        }
+        let nodes: Vec<usize> = admit.iter().map(|&(_, q)| q).collect();
+        self.normal_admit(k, &nodes);
         self.w1_ok = false;
     }
 

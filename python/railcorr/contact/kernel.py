@@ -710,7 +710,7 @@ class TransientRolling:
 
     * ``"active-set"``: the compiled stepper (``_core.TransientStepper``), which keeps the contact
       and stick sets with Cholesky factors, so a step is a few direct solves (5–9× faster than
-      the iterative one on a corrugated rail, 1–4× on a smooth one, 1.6–3.7× in a start-up from
+      the iterative one on a corrugated rail, 1–5× on a smooth one, 1.6–3.7× in a start-up from
       rest on large areas: docs/benchmarks.md), with memory growing as N²;
     * ``"iterative"``: PK conjugate gradients + projected Gauss–Seidel, warm-started from the
       previous step (O(N) memory);
