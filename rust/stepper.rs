@@ -115,7 +115,7 @@ pub struct Stepper {
     pressure: Vec<f64>,
     /// Pressure of the step before the last (for the contact-set prediction).
     pressure_prev: Vec<f64>,
-    /// Gap at the last step's admission candidates (node, m), and this pass's list being filled.
+    /// Gap (m) at the last step's admission candidates, by node, and this pass's list being filled.
     gap_last: Vec<(usize, f64)>,
     gap_now: Vec<(usize, f64)>,
     /// Gap at the candidates of the step before the last, node-indexed (NaN elsewhere), and
@@ -1248,6 +1248,16 @@ mod tests {
     use crate::{solve_normal, solve_transient};
 
     /// h of the paper's wheel on rail with a 10 µm, 40 mm sinusoid under the patch, shifted.
+    /// The paper's rolling: ξ = 0.2 %, no lateral creepage or spin, μ = 0.35.
+    fn paper_rolling() -> Rolling {
+        Rolling {
+            creep_x: 0.002,
+            creep_y: 0.0,
+            spin: 0.0,
+            friction: 0.35,
+        }
+    }
+
     fn h_at(k: &Kernel, shift: f64, amp: f64) -> Vec<f64> {
         let m = &k.mesh;
         (0..m.n())
@@ -1362,12 +1372,7 @@ mod tests {
         // Paper case (100 kN, ξ = 0.2 %, μ = 0.35) from rest over 36 mm of a 40 mm sinusoid:
         // start-up transient, then a moving patch; both solvers to tol 1e-9.
         let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
-        let roll = Rolling {
-            creep_x: 0.002,
-            creep_y: 0.0,
-            spin: 0.0,
-            friction: 0.35,
-        };
+        let roll = paper_rolling();
         let (dp, dt, st) = compare(&k, 36, |_| NormalLoad::Force(100e3), |_| roll, 10e-6, 1e-9);
         // Two solutions each within the residual 1e-9 of the same problem: differences of a
         // few 1e-9 relative (the residual bounds each one's distance to the exact solution
@@ -1402,12 +1407,7 @@ mod tests {
         // steps most steps take one normal pass (measured 1.18 per step against 1.55 without,
         // l = 1 mm, 400 steps); the passes still decide, so both give the same solution.
         let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.3).unwrap();
-        let roll = Rolling {
-            creep_x: 0.002,
-            creep_y: 0.0,
-            spin: 0.0,
-            friction: 0.35,
-        };
+        let roll = paper_rolling();
         let run = |predict: bool| {
             let mut st = Stepper::new(&k);
             st.predict = predict;
@@ -1454,12 +1454,7 @@ mod tests {
         // extrapolation's tolerance rule prevents) costs a second pass per step: measured 1.00
         // tangential passes per step with the rule, 2.17 without.
         let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.3).unwrap();
-        let roll = Rolling {
-            creep_x: 0.002,
-            creep_y: 0.0,
-            spin: 0.0,
-            friction: 0.35,
-        };
+        let roll = paper_rolling();
         let h = h_at(&k, 0.0, 0.0);
         let mut st = Stepper::new(&k);
         for _ in 0..200 {
