@@ -512,7 +512,10 @@ impl Stepper {
                 (e < 0.0).then_some((e, q))
             })
             .collect();
-        if drop.is_empty() && admit.is_empty() {
+        // (a guess that empties the set is no guess: the passes start from the last set)
+        if (drop.is_empty() && admit.is_empty())
+            || (drop.len() == self.cset.len() && admit.is_empty())
+        {
             return;
         }
         for q in drop.into_iter().rev() {
@@ -1444,6 +1447,31 @@ mod tests {
                 .fold(0.0, f64::max);
             assert!(dp <= 1e-9 * ra.max_pressure, "{dp:e}");
         }
+    }
+
+    #[test]
+    fn a_guess_that_would_drop_the_whole_contact_set_is_not_taken() {
+        // The approach falls from 100 to 20 µm and then to 19 µm: the pressures extrapolated
+        // from the last two steps (p ∝ √δ at the centre: 2·0.45 − 1 < 0) are negative at every
+        // node, so the guess would empty the contact set. The step must start from the last
+        // set instead (an empty one would fall back to the iterative solver), and still equal
+        // the iterative solution.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.3).unwrap();
+        let delta = |s: usize| match s {
+            1..=3 => 1e-4,
+            4 => 2e-5,
+            _ => 1.9e-5,
+        };
+        let (dp, dt, st) = compare(
+            &k,
+            5,
+            |s| NormalLoad::Approach(delta(s)),
+            |_| paper_rolling(),
+            0.0,
+            1e-9,
+        );
+        assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e}");
+        assert_eq!(st.stats.normal_fallbacks, 0, "{:?}", st.stats);
     }
 
     #[test]
