@@ -13,6 +13,21 @@
 //! memory is n²/2 values, not the square of a capacity).
 use crate::simd;
 
+/// `$avx2` (an `unsafe` call of a method's `#[target_feature(enable = "avx2,fma")]` twin) where
+/// the CPU has both features, else `$portable`: the method's last expression.
+macro_rules! dispatch {
+    ($avx2:expr, $portable:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            if simd::has_avx2_fma() {
+                // SAFETY: both features detected at run time just above.
+                return unsafe { $avx2 };
+            }
+        }
+        $portable
+    }};
+}
+
 #[derive(Debug, Clone, Default)]
 pub struct Cholesky {
     n: usize,
@@ -107,19 +122,7 @@ impl Cholesky {
     pub fn push2(&mut self, col_a: &[f64], col_b: &[f64], diag: (f64, f64, f64)) -> bool {
         debug_assert!(col_a.len() == self.n && col_b.len() == self.n);
         let (mut la, mut lb) = (col_a.to_vec(), col_b.to_vec());
-        #[cfg(target_arch = "x86_64")]
-        let done = if simd::has_avx2_fma() {
-            // SAFETY: both features detected at run time just above.
-            unsafe { self.forward2_avx2(&mut la, &mut lb) };
-            true
-        } else {
-            false
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let done = false;
-        if !done {
-            self.forward2_with(&mut la, &mut lb, &Portable);
-        }
+        self.forward2(&mut la, &mut lb);
         let (daa, dab, dbb) = diag;
         let piv_a = daa - simd::dot(&la, &la);
         if !piv_a.is_finite() || piv_a <= PIVOT_FLOOR * daa.abs() {
@@ -154,14 +157,7 @@ impl Cholesky {
             "Cholesky::remove: index {k} out of range {}",
             self.n
         );
-        #[cfg(target_arch = "x86_64")]
-        {
-            if simd::has_avx2_fma() {
-                // SAFETY: both features detected at run time just above.
-                return unsafe { self.remove_avx2(k) };
-            }
-        }
-        self.remove_with(k, &Portable);
+        dispatch!(self.remove_avx2(k), self.remove_with(k, &Portable))
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -262,53 +258,30 @@ impl Cholesky {
     /// with the hand-vectorised kernels of [`crate::simd`] where the CPU has AVX2 + FMA.
     pub fn solve(&self, b: &mut [f64]) {
         debug_assert_eq!(b.len(), self.n);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if simd::has_avx2_fma() {
-                // SAFETY: both features detected at run time just above.
-                return unsafe { self.solve_avx2(b) };
-            }
-        }
-        self.forward_with(b, &Portable);
-        self.backward_with(b, &Portable);
+        dispatch!(self.solve_avx2(b), {
+            self.forward_with(b, &Portable);
+            self.backward_with(b, &Portable);
+        })
     }
 
     /// L y = b and L z = c in place (the factor read once for both).
     pub fn forward2(&self, b: &mut [f64], c: &mut [f64]) {
         debug_assert!(b.len() == self.n && c.len() == self.n);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if simd::has_avx2_fma() {
-                // SAFETY: both features detected at run time just above.
-                return unsafe { self.forward2_avx2(b, c) };
-            }
-        }
-        self.forward2_with(b, c, &Portable);
+        dispatch!(
+            self.forward2_avx2(b, c),
+            self.forward2_with(b, c, &Portable)
+        )
     }
 
     /// Lᵀ x = y in place (y: n values).
     pub fn backward(&self, b: &mut [f64]) {
         debug_assert_eq!(b.len(), self.n);
-        #[cfg(target_arch = "x86_64")]
-        {
-            if simd::has_avx2_fma() {
-                // SAFETY: both features detected at run time just above.
-                return unsafe { self.backward_avx2(b) };
-            }
-        }
-        self.backward_with(b, &Portable);
+        dispatch!(self.backward_avx2(b), self.backward_with(b, &Portable))
     }
 
     /// L y = b in place (b: n values).
     pub fn forward(&self, b: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if simd::has_avx2_fma() {
-                // SAFETY: both features detected at run time just above.
-                return unsafe { self.forward_avx2(b) };
-            }
-        }
-        self.forward_with(b, &Portable);
+        dispatch!(self.forward_avx2(b), self.forward_with(b, &Portable))
     }
 
     #[cfg(target_arch = "x86_64")]
