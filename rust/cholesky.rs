@@ -70,6 +70,12 @@ impl Cholesky {
         &self.l[Self::off(i)..Self::off(i) + i + 1]
     }
 
+    /// Rows i0..i0 + 4 (a block of the blocked substitutions).
+    #[inline]
+    fn rows4(&self, i0: usize) -> [&[f64]; 4] {
+        [0, 1, 2, 3].map(|a| self.row(i0 + a))
+    }
+
     /// Factor the dense symmetric matrix `a` (row-major n × n) from scratch. False if it is not
     /// positive definite (the factor is then empty).
     pub fn factor(&mut self, a: &[f64], n: usize) -> bool {
@@ -315,17 +321,8 @@ impl Cholesky {
         let n = self.n;
         let nb = n / 4 * 4;
         for i0 in (0..nb).step_by(4) {
-            let r = [
-                self.row(i0),
-                self.row(i0 + 1),
-                self.row(i0 + 2),
-                self.row(i0 + 3),
-            ];
-            let (sb, sc) = k.dot4x2(
-                [&r[0][..i0], &r[1][..i0], &r[2][..i0], &r[3][..i0]],
-                &b[..i0],
-                &c[..i0],
-            );
+            let r = self.rows4(i0);
+            let (sb, sc) = k.dot4x2(r.map(|x| &x[..i0]), &b[..i0], &c[..i0]);
             for a in 0..4 {
                 let i = i0 + a;
                 let (mut vb, mut vc) = (b[i] - sb[a], c[i] - sc[a]);
@@ -349,16 +346,8 @@ impl Cholesky {
         let n = self.n;
         let nb = n / 4 * 4;
         for i0 in (0..nb).step_by(4) {
-            let r = [
-                self.row(i0),
-                self.row(i0 + 1),
-                self.row(i0 + 2),
-                self.row(i0 + 3),
-            ];
-            let s = k.dot4(
-                [&r[0][..i0], &r[1][..i0], &r[2][..i0], &r[3][..i0]],
-                &b[..i0],
-            );
+            let r = self.rows4(i0);
+            let s = k.dot4(r.map(|x| &x[..i0]), &b[..i0]);
             for a in 0..4 {
                 let i = i0 + a;
                 let mut v = b[i] - s[a];
@@ -386,12 +375,7 @@ impl Cholesky {
             k.axpy(&mut b[..i], -xi, &r[..i]);
         }
         for i0 in (0..nb).step_by(4).rev() {
-            let r = [
-                self.row(i0),
-                self.row(i0 + 1),
-                self.row(i0 + 2),
-                self.row(i0 + 3),
-            ];
+            let r = self.rows4(i0);
             for a in (0..4).rev() {
                 let i = i0 + a;
                 let xi = b[i] * self.inv[i];
@@ -402,11 +386,7 @@ impl Cholesky {
             }
             let x = [-b[i0], -b[i0 + 1], -b[i0 + 2], -b[i0 + 3]];
             let (head, _) = b.split_at_mut(i0);
-            k.axpy4(
-                head,
-                x,
-                [&r[0][..i0], &r[1][..i0], &r[2][..i0], &r[3][..i0]],
-            );
+            k.axpy4(head, x, r.map(|x| &x[..i0]));
         }
     }
 }
