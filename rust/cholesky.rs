@@ -287,6 +287,7 @@ impl Cholesky {
 
     /// L y = b in place (b: n values).
     pub fn forward(&self, b: &mut [f64]) {
+        debug_assert_eq!(b.len(), self.n);
         dispatch!(self.forward_avx2(b), self.forward_with(b, &Portable))
     }
 
@@ -499,6 +500,44 @@ mod tests {
             let r: f64 = (0..m).map(|j| a[i * m + j] * x[j]).sum();
             assert!((r - b[i]).abs() < 1e-11, "row {i}: {r} vs {}", b[i]);
         }
+    }
+
+    #[test]
+    fn refused_factor_and_appends_leave_a_usable_factor() {
+        let n = 6;
+        let a = spd(n);
+        let mut f = Cholesky::new();
+        // A matrix that is not positive definite: refused, the factor empty.
+        let mut bad = a.clone();
+        bad[2 * n + 2] = -1.0;
+        assert!(!f.factor(&bad, n));
+        assert!(f.is_empty());
+        // Appends then build it from empty, as from a fresh one.
+        let mut set: Vec<usize> = Vec::new();
+        for q in 0..4 {
+            let col: Vec<f64> = set.iter().map(|&j| a[q * n + j]).collect();
+            assert!(f.push(&col, a[q * n + q]));
+            set.push(q);
+        }
+        check_solves(&f, &sub(&a, n, &set), 4);
+        // A pair whose first row duplicates row 0 (zero pivot) is refused at that row and
+        // leaves the factor as it was; so is a single duplicate.
+        let col0: Vec<f64> = set.iter().map(|&j| a[j]).collect();
+        let col4: Vec<f64> = set.iter().map(|&j| a[4 * n + j]).collect();
+        assert!(!f.push2(&col0, &col4, (a[0], a[4], a[4 * n + 4])));
+        assert!(!f.push(&col0, a[0]));
+        assert_eq!(f.len(), 4);
+        check_solves(&f, &sub(&a, n, &set), 4);
+        // Removed down to empty (last row first, then the first), then grown again.
+        while !f.is_empty() {
+            let k = if f.len() % 2 == 0 { f.len() - 1 } else { 0 };
+            f.remove(k);
+            set.remove(k);
+        }
+        assert!(f.push(&[], a[5 * n + 5]));
+        let col: Vec<f64> = vec![a[4 * n + 5]];
+        assert!(f.push(&col, a[4 * n + 4]));
+        check_solves(&f, &sub(&a, n, &[5, 4]), 2);
     }
 
     #[test]

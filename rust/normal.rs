@@ -159,6 +159,7 @@ pub fn solve_normal(
     let mut g_old = 1.0;
     let mut conjugate = false;
     let mut residual = f64::INFINITY;
+    let mut iterations = max_iter;
     for it in 0..max_iter {
         let mask: Vec<bool> = p.iter().map(|&v| v > 0.0).collect();
         let segs = Segments::from_mask(&k.mesh, &mask);
@@ -219,22 +220,28 @@ pub fn solve_normal(
         }
         let num: f64 = (0..n).filter(|&q| mask[q]).map(|q| e[q] * t[q]).sum();
         let den: f64 = (0..n).filter(|&q| mask[q]).map(|q| r[q] * t[q]).sum();
-        if den <= 0.0 || !den.is_finite() {
-            // Degenerate direction (e.g. one node with the force prescribed): restart the CG.
+        // The CG has nothing left to do on the contact set when its gradient is far below the
+        // tolerance: a warm start that is the solution on too small a set (e = 0 there to
+        // rounding; the step below would be 0/0 and never admit the nodes that penetrate), or
+        // one node carrying a prescribed force. Likewise a direction that rounding made
+        // degenerate.
+        let settled = gg <= nc as f64 * (1e-3 * tol * dself * pmax).powi(2);
+        if settled || den <= 0.0 || !den.is_finite() {
+            // Restart the CG with the penetrating nodes admitted at their local stiffness.
             conjugate = false;
             g_old = 1.0;
-            if force_ctrl && nc == 1 {
-                // A single node carries the force exactly; re-admit the penetrating neighbours.
-                let mut added = false;
-                for q in 0..n {
-                    if !mask[q] && e[q] < 0.0 {
-                        p[q] = -e[q] / dself;
-                        added = true;
-                    }
+            let mut added = false;
+            for q in 0..n {
+                if !mask[q] && e[q] < 0.0 {
+                    p[q] = -e[q] / dself;
+                    added = true;
                 }
-                if !added {
-                    return Ok(finish(k, p, e, approach, it, residual));
-                }
+            }
+            if !added {
+                iterations = it + 1;
+                break; // nothing left to change: not converged (the residual says by how much)
+            }
+            if force_ctrl {
                 let s = area * p.iter().sum::<f64>();
                 p.iter_mut().for_each(|v| *v *= target / s);
             }
@@ -266,8 +273,65 @@ pub fn solve_normal(
     }
     Err(KernelError::Convergence {
         solver: "normal contact (Polonsky-Keer CG)".into(),
-        iterations: max_iter,
+        iterations,
         residual,
         tolerance: tol,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::Solve;
+
+    #[test]
+    fn a_warm_start_exact_on_too_small_a_contact_set_converges() {
+        // What the transient stepper hands its fallback: the solution on its contact set, exact
+        // to rounding (e = 0 there), with a node outside that penetrates. The CG step on the
+        // set is then 0/0; the solver must admit the node, not stall (it used to restart on
+        // the degenerate direction for all its iterations, keeping the warm start's residual).
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let m = &k.mesh;
+        let h: Vec<f64> = (0..m.n())
+            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
+            .collect();
+        let f = 100e3;
+        let full = solve_normal(&k, &h, NormalLoad::Force(f), None, 1e-12, 1000).unwrap();
+        for rank in 0..4 {
+            // Drop one of the least-loaded contact nodes; solve exactly on the others (dense
+            // Cholesky, force prescribed: p = δ z1 − z2, z1 = D⁻¹1, z2 = D⁻¹h, 1ᵀp = F/A).
+            let mut c: Vec<usize> = (0..m.n()).filter(|&q| full.contact[q]).collect();
+            c.sort_by(|&a, &b| full.pressure[a].total_cmp(&full.pressure[b]));
+            let drop = c.remove(rank);
+            let nc = c.len();
+            let d = faer::Mat::<f64>::from_fn(nc, nc, |a, b| {
+                let ((ia, ja), (ib, jb)) = (m.index[c[a]], m.index[c[b]]);
+                k.tables.get(Block::B33, ia - ib, ja - jb)
+            });
+            let llt = d.llt(faer::Side::Lower).unwrap();
+            let z1 = llt.solve(faer::Mat::<f64>::from_fn(nc, 1, |_, _| 1.0));
+            let z2 = llt.solve(faer::Mat::<f64>::from_fn(nc, 1, |a, _| h[c[a]]));
+            let (s1, s2): (f64, f64) = (0..nc)
+                .map(|a| (z1[(a, 0)], z2[(a, 0)]))
+                .fold((0.0, 0.0), |(x, y), (u, v)| (x + u, y + v));
+            let delta = (f / m.node_area() + s2) / s1;
+            let mut p0 = vec![0.0; m.n()];
+            for (a, &q) in c.iter().enumerate() {
+                p0[q] = delta * z1[(a, 0)] - z2[(a, 0)];
+            }
+            assert!(p0.iter().all(|&v| v >= 0.0), "the premise: p0 >= 0");
+            let r = solve_normal(&k, &h, NormalLoad::Force(f), Some(&p0), 1e-9, 500).unwrap();
+            assert!(r.contact[drop], "node {drop} must be admitted");
+            let dp = (0..m.n())
+                .map(|q| (r.pressure[q] - full.pressure[q]).abs())
+                .fold(0.0, f64::max)
+                / full.max_pressure;
+            assert!(dp < 1e-7, "rank {rank}: {dp:e} from the cold solution");
+            assert!(
+                r.iterations < 100,
+                "rank {rank}: {} iterations",
+                r.iterations
+            );
+        }
+    }
 }

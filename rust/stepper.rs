@@ -35,7 +35,8 @@ use crate::mesh::NEIGHBOURS;
 use crate::normal::{finish, solve_normal, NormalLoad, NormalResult};
 use crate::simd;
 use crate::tangential::{
-    assemble, project, transient_core, validate, Anderson, Rolling, TangentialResult,
+    assemble, project, transient_core, validate, validate_rolling, Anderson, Rolling,
+    TangentialResult,
 };
 use crate::Kernel;
 
@@ -124,6 +125,9 @@ pub struct Stepper {
     gap_prev_nodes: Vec<usize>,
     /// Whether to guess each step's contact set (off only in the tests that measure the guess).
     predict: bool,
+    /// Passes of an active-set loop before the fallback ([`MAX_OUTER`]; lowered only in the
+    /// tests that force fallbacks).
+    max_outer: usize,
     // Tangential problem: stick set (factor order, 2 rows per node: x then y), slip directions.
     sset: NodeSet,
     tf: Cholesky,
@@ -198,6 +202,7 @@ impl Stepper {
             gap_prev: vec![f64::NAN; n],
             gap_prev_nodes: Vec::new(),
             predict: true,
+            max_outer: MAX_OUTER,
             sset: NodeSet::new(n),
             tf: Cholesky::new(),
             dir_x: vec![0.0; n],
@@ -249,6 +254,9 @@ impl Stepper {
                 ),
             ));
         }
+        // The rolling parameters too, before the normal problem changes the state: an error must
+        // leave the stepper as it was.
+        validate_rolling(roll)?;
         let t0 = std::time::Instant::now();
         let nr = self.normal(k, h, load, tol, max_iter, want_gap)?;
         let t1 = std::time::Instant::now();
@@ -385,7 +393,7 @@ impl Stepper {
         let area = k.mesh.node_area();
         let mut p = vec![0.0; n];
         let mut y: Vec<f64> = Vec::new();
-        for pass in 1..=MAX_OUTER {
+        for pass in 1..=self.max_outer {
             self.stats.normal_passes += 1;
             let m = self.cset.len();
             // p = D_CC⁻¹ (δ − h_C) = L⁻ᵀ (δ w1 − w2) with w1 = L⁻¹ 1, w2 = L⁻¹ h_C; a prescribed
@@ -417,7 +425,8 @@ impl Stepper {
                 p[q] = y[a];
             }
             let pmax = p.iter().copied().fold(0.0, f64::max);
-            if pmax.is_nan() || pmax <= 0.0 || !delta.is_finite() {
+            // (`max` drops NaN, and a NaN residual would pass every `r > tol` test)
+            if pmax <= 0.0 || !delta.is_finite() || !y.iter().all(|v| v.is_finite()) {
                 break; // degenerate: let the iterative solver sort it out
             }
             // Natural residual |min(p, e/d)| / pmax: on C, e = 0 so it is max(−p, 0); off C,
@@ -480,6 +489,8 @@ impl Stepper {
             *v = v.max(0.0);
         }
         let warm = p.iter().any(|&v| v > 0.0);
+        // (on an error the passes have moved the contact set: the history no longer fits it)
+        self.forget_normal_history();
         let r = solve_normal(k, h, load, warm.then_some(&p[..]), tol, max_iter)?;
         self.rebuild_normal(k, &r.contact);
         self.forget_normal_history();
@@ -506,6 +517,7 @@ impl Stepper {
         let mut admit: Vec<(f64, usize)> = self
             .gap_last
             .iter()
+            .filter(|&&(q, _)| !self.cset.contains(q))
             .filter_map(|&(q, e)| {
                 let e = 2.0 * e - self.gap_prev[q];
                 // (NaN where the earlier gap is unknown: not below zero)
@@ -622,7 +634,9 @@ impl Stepper {
         self.stats.factor_updates += 1;
     }
 
-    fn rebuild_stick(&mut self, k: &Kernel, stick: &[bool]) {
+    /// Factor the stick set `stick` from scratch; false (and an empty set) if the factor is not
+    /// numerically positive definite.
+    fn rebuild_stick(&mut self, k: &Kernel, stick: &[bool]) -> bool {
         // Rows in sweep order (leading edge first): the nodes that leave the stick set first,
         // at the rear, are then the last rows, whose removal is cheapest (25 steps from rest at
         // 5603 nodes: 13.6 -> 10.0 s against node order).
@@ -645,10 +659,12 @@ impl Stepper {
                 a[(2 * r + 1) * m + 2 * c + 1] = c22;
             }
         }
+        self.stats.refactorisations += 1;
         if !self.tf.factor(&a, m) {
             self.sset.clear();
+            return false;
         }
-        self.stats.refactorisations += 1;
+        true
     }
 
     /// Keep the state for the next step: tractions and D p at the contact nodes (u = S − b).
@@ -812,7 +828,10 @@ impl Stepper {
             for &q in &entering {
                 stick[q] = true;
             }
-            self.rebuild_stick(k, &stick);
+            // (a failed factorisation would leave these nodes in neither set, unchecked)
+            if !self.rebuild_stick(k, &stick) {
+                return self.tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
+            }
         } else {
             for q in entering {
                 if !self.stick_push(k, q) {
@@ -855,7 +874,7 @@ impl Stepper {
         let mut segs_st: Option<Segments> = None;
         let (mut slist, mut before, mut after) = (Vec::new(), Vec::new(), Vec::new());
         let inv_dw = SLIP_RELAXATION * inv_d;
-        for pass in 1..=MAX_OUTER {
+        for pass in 1..=self.max_outer {
             self.stats.tangential_passes += 1;
             // Slip tractions on the bound, stick tractions from the factor.
             slip_now.clear();
@@ -894,6 +913,10 @@ impl Stepper {
                 rhs.push(-by[q] - acc_y[q]);
             }
             self.tf.solve(&mut rhs);
+            // (a NaN would pass every `r > tol` test below: `max` drops it)
+            if !rhs.iter().all(|v| v.is_finite()) {
+                return self.tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
+            }
             for (a, &q) in self.sset.iter().enumerate() {
                 px[q] = rhs[2 * a];
                 py[q] = rhs[2 * a + 1];
@@ -911,11 +934,16 @@ impl Stepper {
                 }
             }
             // S_Sl = b + D_Sl,C p.
+            let mut finite = true;
             for g4 in slip_now.chunks(4) {
                 let u = apply_tangential4(mesh, &k.tables, &segs_c, &px, &py, four(g4));
+                finite &= u.iter().all(|v| v.is_finite());
                 for (f, &q) in g4.iter().enumerate() {
                     (sx[q], sy[q]) = (bx[q] + u[2 * f], by[q] + u[2 * f + 1]);
                 }
+            }
+            if !finite {
+                return self.tangential_fallback(k, pz, roll, tol, max_iter, &contact, &bx, &by);
             }
             for &q in &slip_now {
                 let (tx, ty) = (px[q], py[q]);
@@ -937,6 +965,10 @@ impl Stepper {
                     if !slip[q] {
                         self.dir_x[q] = 0.0;
                         self.dir_y[q] = 0.0;
+                        // S is zero in stick (the factor's solve); what `sx` holds there is
+                        // from a pass in which the node slipped, and a node on its bound is
+                        // reported as slipping, with this S (it drives the wear).
+                        (sx[q], sy[q]) = (0.0, 0.0);
                     }
                 }
                 let (rsx, rsy) = (sx.clone(), sy.clone());
@@ -1097,6 +1129,8 @@ impl Stepper {
                 self.dir_y[q] = 0.0;
             }
         }
+        // (if this factorisation fails, the set is empty and the next step starts it afresh:
+        // this step's result is the iterative solver's either way)
         self.rebuild_stick(k, &r.stick);
         // u = S − b at slip nodes; the GS result's S is zero in stick.
         self.remember(contact, &r, bx, by, &r.sx.clone(), &r.sy.clone(), &slip);
@@ -1214,6 +1248,7 @@ impl NodeSet {
     }
 
     fn push(&mut self, q: usize) {
+        debug_assert_eq!(self.pos[q], NONE, "node {q} is in the set already");
         self.pos[q] = self.list.len();
         self.list.push(q);
     }
@@ -1284,12 +1319,32 @@ mod tests {
         amp: f64,
         tol: f64,
     ) -> (f64, f64, Stepper) {
-        let mut st = Stepper::new(k);
+        let h = |s: usize| h_at(k, s as f64 * k.mesh.l, amp);
+        compare_with(k, Stepper::new(k), steps, h, load, roll, tol)
+    }
+
+    /// `compare` for any undeformed distance h(step) and a given (possibly reconfigured)
+    /// stepper. Beyond pressures and tractions it checks, at every step: both residuals, the
+    /// gap, F_x, the slip S (it drives the wear; relative to d μ p_max, d the self-coefficient)
+    /// and the stick flags, which may differ only at nodes on their traction bound to within
+    /// the tolerance (either classification is then within it). Steps without contact must
+    /// give zero everywhere.
+    fn compare_with(
+        k: &Kernel,
+        mut st: Stepper,
+        steps: usize,
+        h: impl Fn(usize) -> Vec<f64>,
+        load: impl Fn(usize) -> NormalLoad,
+        roll: impl Fn(usize) -> Rolling,
+        tol: f64,
+    ) -> (f64, f64, Stepper) {
+        let d = k.tables.get(Block::B11, 0, 0);
         let (mut dp, mut dt) = (0.0f64, 0.0f64);
         let mut p_ref: Option<Vec<f64>> = None;
         let mut t_ref: Option<(Vec<f64>, Vec<f64>)> = None;
+        let mut gmax_prev = 0.0f64;
         for s in 1..=steps {
-            let h = h_at(k, s as f64 * k.mesh.l, amp);
+            let h = h(s);
             let (nr, tr) = st
                 .step(k, &h, load(s), &roll(s), tol, 20_000, true)
                 .unwrap();
@@ -1302,15 +1357,48 @@ mod tests {
                 nr.residual <= tol && tr.residual <= tol,
                 "step {s}: residuals"
             );
+            if pm == 0.0 {
+                let zero = |v: &[f64]| v.iter().all(|&x| x == 0.0);
+                assert!(zero(&nr.pressure) && zero(&tr.tx) && zero(&tr.ty) && zero(&tr.sx));
+                assert_eq!((tr.force_x, tr.force_y), (0.0, 0.0), "step {s}");
+            }
+            let gmax = mu * pm;
+            // (S carries u′, the displacement of the last step's tractions: its rounding
+            // scales with the larger traction bound of the two steps)
+            let s_scale = d * gmax.max(gmax_prev);
+            gmax_prev = gmax;
             for q in 0..k.mesh.n() {
-                dp = dp.max((nr.pressure[q] - rn.pressure[q]).abs() / pm);
-                dt = dt.max((tr.tx[q] - rt.tx[q]).hypot(tr.ty[q] - rt.ty[q]) / (mu * pm));
+                if pm > 0.0 {
+                    dp = dp.max((nr.pressure[q] - rn.pressure[q]).abs() / pm);
+                    dt = dt.max((tr.tx[q] - rt.tx[q]).hypot(tr.ty[q] - rt.ty[q]) / gmax);
+                    let both = nr.pressure[q] > 0.0 && rn.pressure[q] > 0.0;
+                    if both {
+                        let ds = (tr.sx[q] - rt.sx[q]).hypot(tr.sy[q] - rt.sy[q]) / s_scale;
+                        assert!(
+                            ds <= 50.0 * tol,
+                            "step {s}, node {q}: slip differs by {ds:e}"
+                        );
+                    } else {
+                        // (contact sets differ only where the pressure is within tol of zero)
+                        let pq = nr.pressure[q].max(rn.pressure[q]) / pm;
+                        assert!(pq <= 10.0 * tol, "step {s}, node {q}: contact, p {pq:e}");
+                    }
+                }
+                if tr.stick[q] != rt.stick[q] {
+                    let off = (rt.tx[q].hypot(rt.ty[q]) - mu * rn.pressure[q]).abs() / gmax;
+                    assert!(
+                        off <= 1e2 * tol,
+                        "step {s}, node {q}: stick flag, {off:e} off"
+                    );
+                }
                 assert!(
-                    (nr.gap[q] - rn.gap[q]).abs() <= 1e-6 * rn.approach,
+                    (nr.gap[q] - rn.gap[q]).abs() <= (10.0 * tol).max(1e-6) * rn.approach.abs(),
                     "gap at {q}"
                 );
             }
-            assert!((tr.force_x - rt.force_x).abs() <= 1e-6 * mu * rn.normal_force);
+            // (the traction differences, ≤ ~20 tol μ p_max per node, summed over the patch)
+            let f_tol = (30.0 * tol).max(1e-6) * mu * rn.normal_force;
+            assert!((tr.force_x - rt.force_x).abs() <= f_tol, "step {s}: F_x");
             p_ref = Some(rn.pressure);
             t_ref = Some((rt.tx, rt.ty));
         }
@@ -1387,6 +1475,114 @@ mod tests {
         // Once started, a step is a few passes, not a solve from scratch.
         assert!(st.stats.refactorisations <= 3, "{:?}", st.stats);
         check_caches(&st, &k);
+    }
+
+    #[test]
+    fn steps_after_fallbacks_equal_the_iterative_solvers() {
+        // Active-set loops cut at one pass: many steps fall back to the iterative solvers
+        // (measured: 5 normal and 30 tangential fallbacks in 30 steps),
+        // whose results the factors are then rebuilt from; those steps and the ones after them
+        // must still equal the iterative solution.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let mut st = Stepper::new(&k);
+        st.max_outer = 1;
+        let h = |s: usize| h_at(&k, s as f64 * k.mesh.l, 10e-6);
+        let (dp, dt, st) = compare_with(
+            &k,
+            st,
+            30,
+            h,
+            |_| NormalLoad::Force(100e3),
+            |_| paper_rolling(),
+            1e-9,
+        );
+        let f = (st.stats.normal_fallbacks, st.stats.tangential_fallbacks);
+        assert!(f.0 >= 1 && f.1 >= 5, "fallbacks (normal, tangential) {f:?}");
+        assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e} {:?}", st.stats);
+    }
+
+    #[test]
+    fn two_patches_share_the_load() {
+        // Two paraboloids 10 mm apart under 20 kN, a 5 µm, 20 mm corrugation moving under
+        // both: two separate patches (half-length ~3.5 mm each), each with its own stick zone.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let m = &k.mesh;
+        let h = |s: usize| -> Vec<f64> {
+            (0..m.n())
+                .map(|q| {
+                    let (x, y) = (m.x[q], m.y[q]);
+                    let c = 5e-3f64.copysign(x);
+                    let w = 2.0 * std::f64::consts::PI * (x + s as f64 * m.l) / 0.02;
+                    (x - c).powi(2) / 1.0 + y * y / 0.6 + 5e-6 * w.sin()
+                })
+                .collect()
+        };
+        let load = |_| NormalLoad::Force(20e3);
+        let (dp, dt, st) =
+            compare_with(&k, Stepper::new(&k), 24, h, load, |_| paper_rolling(), 1e-9);
+        assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e} {:?}", st.stats);
+        let side = |pos: bool| {
+            (0..m.n())
+                .filter(|&q| st.pressure[q] > 0.0 && (m.x[q] > 0.0) == pos)
+                .count()
+        };
+        let middle = (0..m.n()).filter(|&q| st.pressure[q] > 0.0 && m.x[q].abs() < 1e-3);
+        assert!(
+            side(true) > 10 && side(false) > 10,
+            "{} {}",
+            side(true),
+            side(false)
+        );
+        assert_eq!(middle.count(), 0, "the patches must stay apart");
+        assert_eq!(st.stats.normal_fallbacks + st.stats.tangential_fallbacks, 0);
+    }
+
+    #[test]
+    fn loads_down_to_no_contact_and_single_nodes_creepage_from_stick_to_sliding() {
+        // Load and creepage vary as over a dip: no contact by the approach's trivial path
+        // (h − δ ≥ 0 everywhere), loads of a few newtons (one to a few nodes in contact, where
+        // the iterative solver has its own one-node path), and the creepage from zero (full
+        // stick but at the rear edge) to full sliding and reversed.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let load = |s: usize| match s {
+            1..=6 => NormalLoad::Force(100e3),
+            7 | 8 => NormalLoad::Approach(-1e-4),
+            9..=12 => NormalLoad::Force(60e3),
+            13 | 14 => NormalLoad::Force(2.0),
+            15 => NormalLoad::Force(0.05),
+            16..=20 => NormalLoad::Force(100e3),
+            21 => NormalLoad::Force(1e-3),
+            _ => NormalLoad::Force(80e3),
+        };
+        let roll = |s: usize| Rolling {
+            creep_x: match s {
+                1..=10 => 0.002,
+                11..=17 => 0.0,
+                18..=21 => 0.05,
+                _ => -0.001,
+            },
+            ..paper_rolling()
+        };
+        let h = |s: usize| h_at(&k, s as f64 * k.mesh.l, 10e-6);
+        let (dp, dt, st) = compare_with(&k, Stepper::new(&k), 26, h, load, roll, 1e-9);
+        assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e} {:?}", st.stats);
+    }
+
+    #[test]
+    fn coarse_tolerances_hold_their_residuals() {
+        // At tol 1e-4 and 1e-3 (stick flags may then differ at nodes within tol of their
+        // bound): each solution is within its residual of the exact one, through the
+        // conditioning of D (~10), so the two differ by at most ~2·10·tol.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        for tol in [1e-4, 1e-3] {
+            let load = |_| NormalLoad::Force(100e3);
+            let (dp, dt, st) = compare(&k, 40, load, |_| paper_rolling(), 10e-6, tol);
+            assert!(
+                dp < 20.0 * tol && dt < 20.0 * tol,
+                "tol {tol:e}: dp {dp:e} dt {dt:e}"
+            );
+            assert_eq!(st.stats.normal_fallbacks + st.stats.tangential_fallbacks, 0);
+        }
     }
 
     #[test]

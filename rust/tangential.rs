@@ -79,15 +79,20 @@ pub(crate) fn validate(
             format!("entry {q} is negative ({}); pressures are >= 0", pz[q]),
         ));
     }
-    check_finite("creepage_x", roll.creep_x)?;
-    check_finite("creepage_y", roll.creep_y)?;
-    check_finite("spin_per_m", roll.spin)?;
-    check_positive("friction", roll.friction)?;
+    validate_rolling(roll)?;
     check_positive("tol", tol)?;
     if max_iter == 0 {
         return Err(KernelError::config("max_iter", "must be >= 1, got 0"));
     }
     Ok(())
+}
+
+/// Creepages and spin finite, friction coefficient > 0.
+pub(crate) fn validate_rolling(roll: &Rolling) -> Result<()> {
+    check_finite("creepage_x", roll.creep_x)?;
+    check_finite("creepage_y", roll.creep_y)?;
+    check_finite("spin_per_m", roll.spin)?;
+    check_positive("friction", roll.friction)
 }
 
 /// One transient step. `prev`: tractions of the previous step (None: from rest).
@@ -386,10 +391,18 @@ pub(crate) fn assemble(
     let mesh = &k.mesh;
     let a = mesh.node_area();
     let n = mesh.n();
-    // Stick: strictly inside the traction bound (slip nodes sit on it to rounding, being
-    // projections). In stick S is zero to the tolerance; it is reported as exactly zero.
+    // Slip where the trial traction p − S/d lies outside the traction bound (its projection
+    // moves it): at the solution exactly the nodes with S = −λ p, λ > 0 (eq 11), and the
+    // solvers' own test. Not |p| < g alone: within the tolerance a node may sit just inside
+    // its bound with a large slip antiparallel to p (the natural residual is then g − |p|),
+    // and calling it stick would drop its slip, and its wear. In stick S is zero to the
+    // tolerance; it is reported as exactly zero.
+    let d = k.tables.get(crate::influence::Block::B11, 0, 0);
     let stick: Vec<bool> = (0..n)
-        .map(|q| contact[q] && (tx[q] * tx[q] + ty[q] * ty[q]).sqrt() < g[q] * (1.0 - 1e-9))
+        .map(|q| {
+            let (vx, vy) = (tx[q] - sx[q] / d, ty[q] - sy[q] / d);
+            contact[q] && vx.hypot(vy) <= g[q] * (1.0 + 1e-9)
+        })
         .collect();
     for q in 0..n {
         if stick[q] || !contact[q] {
@@ -641,7 +654,44 @@ fn solve_small(a: &mut [f64], b: &mut [f64], m: usize) -> Option<Vec<f64>> {
 
 #[cfg(test)]
 mod tests {
-    use super::Anderson;
+    use super::{assemble, Anderson};
+    use crate::influence::Block;
+    use crate::Kernel;
+
+    #[test]
+    fn stick_and_slip_are_told_by_the_trial_traction() {
+        // Four contact nodes with g = 1 (traction bound), d the self-coefficient:
+        //   0: |p| = g (1 − 1e-4), S = 3 d g antiparallel to p: slips (within tol 1e-4 of its
+        //      bound; by |p| < g alone it would be called stick and lose its slip);
+        //   1: |p| = g/2, S = 1e-12 d g: sticks, its S reported as zero;
+        //   2: |p| = g, S = 0.5 d g antiparallel: slips;
+        //   3: |p| = g, S = 0 (a stick traction put on its bound): sticks.
+        let k = Kernel::new(2e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let n = k.mesh.n();
+        let d = k.tables.get(Block::B11, 0, 0);
+        let (c, sn) = (0.6f64, 0.8f64); // a direction
+        let mut tx = vec![0.0; n];
+        let mut ty = vec![0.0; n];
+        let mut sx = vec![0.0; n];
+        let mut sy = vec![0.0; n];
+        let mut contact = vec![false; n];
+        let mut g = vec![0.0; n];
+        let nodes = [(1.0 - 1e-4, -3.0), (0.5, 1e-12), (1.0, -0.5), (1.0, 0.0)];
+        for (q, &(m, s)) in nodes.iter().enumerate() {
+            (tx[q], ty[q]) = (m * c, m * sn);
+            (sx[q], sy[q]) = (s * d * c, s * d * sn);
+            contact[q] = true;
+            g[q] = 1.0;
+        }
+        let r = assemble(&k, tx, ty, sx, sy, &contact, &g, 1, 1e-4);
+        assert_eq!(&r.stick[..4], &[false, true, false, true]);
+        assert!(
+            (r.sx[0] + 3.0 * d * c).abs() < 1e-12 * d,
+            "slip kept at node 0"
+        );
+        assert_eq!((r.sx[1], r.sy[1], r.sx[3], r.sy[3]), (0.0, 0.0, 0.0, 0.0));
+        assert_eq!(r.stick_fraction, 0.5);
+    }
 
     /// G(x) = M x + c with a contraction M (3 × 3, non-symmetric): fixed point x* = (I − M)⁻¹ c.
     fn affine(x: &[f64]) -> Vec<f64> {

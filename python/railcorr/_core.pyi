@@ -78,7 +78,8 @@ class TangentialSolution:
         """(N,) local shift S_y, m."""
     @property
     def stick(self) -> npt.NDArray[np.bool_]:
-        """(N,) bool, contact nodes in stick (|p_t| < mu p_z)."""
+        """(N,) bool, contact nodes in stick: the trial traction p_t − S/d within the bound
+        mu p_z (S = 0 there to the tolerance); the other contact nodes slip."""
     @property
     def force_x_N(self) -> float:
         """F_x = node_area * sum(p_x), N."""
