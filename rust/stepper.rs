@@ -1502,6 +1502,58 @@ mod tests {
     }
 
     #[test]
+    fn a_rejected_step_leaves_the_stepper_as_it_was() {
+        // Bad rolling input is refused before the normal problem moves any state: the next
+        // step equals that of a copy that never saw the bad one.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let mut st = Stepper::new(&k);
+        let load = NormalLoad::Force(100e3);
+        for s in 1..=6 {
+            let h = h_at(&k, s as f64 * k.mesh.l, 10e-6);
+            st.step(&k, &h, load, &paper_rolling(), 1e-9, 20_000, false)
+                .unwrap();
+        }
+        let mut copy = st.clone();
+        let h = h_at(&k, 7.0 * k.mesh.l, 10e-6);
+        for (bad, field) in [
+            (
+                Rolling {
+                    friction: 0.0,
+                    ..paper_rolling()
+                },
+                "friction",
+            ),
+            (
+                Rolling {
+                    creep_y: f64::NAN,
+                    ..paper_rolling()
+                },
+                "creepage_y",
+            ),
+        ] {
+            let e = st.step(&k, &h, load, &bad, 1e-9, 20_000, false);
+            assert!(
+                matches!(e, Err(KernelError::Config { field: ref f, .. }) if f == field),
+                "{e:?}"
+            );
+        }
+        let a = st
+            .step(&k, &h, load, &paper_rolling(), 1e-9, 20_000, false)
+            .unwrap();
+        let b = copy
+            .step(&k, &h, load, &paper_rolling(), 1e-9, 20_000, false)
+            .unwrap();
+        assert_eq!(
+            (a.0.pressure, a.1.tx, a.1.ty),
+            (b.0.pressure, b.1.tx, b.1.ty)
+        );
+        // The history the next guess extrapolates from, and the counters, too (a normal
+        // problem run for the rejected step would have made its pressure the "previous" one).
+        assert_eq!(st.pressure_prev, copy.pressure_prev);
+        assert_eq!(st.stats.normal_passes, copy.stats.normal_passes);
+    }
+
+    #[test]
     fn two_patches_share_the_load() {
         // Two paraboloids 10 mm apart under 20 kN, a 5 µm, 20 mm corrugation moving under
         // both: two separate patches (half-length ~3.5 mm each), each with its own stick zone.
