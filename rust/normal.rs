@@ -297,9 +297,18 @@ mod tests {
             .collect();
         let f = 100e3;
         let full = solve_normal(&k, &h, NormalLoad::Force(f), None, 1e-12, 1000).unwrap();
-        for rank in 0..4 {
+        let d0 = full.approach;
+        for (rank, by_force) in [
+            (0, true),
+            (1, true),
+            (2, true),
+            (3, true),
+            (0, false),
+            (2, false),
+        ] {
             // Drop one of the least-loaded contact nodes; solve exactly on the others (dense
-            // Cholesky, force prescribed: p = δ z1 − z2, z1 = D⁻¹1, z2 = D⁻¹h, 1ᵀp = F/A).
+            // Cholesky, p = δ z1 − z2 with z1 = D⁻¹1, z2 = D⁻¹h; force prescribed: 1ᵀp = F/A
+            // fixes δ; approach prescribed: that of the full solution).
             let mut c: Vec<usize> = (0..m.n()).filter(|&q| full.contact[q]).collect();
             c.sort_by(|&a, &b| full.pressure[a].total_cmp(&full.pressure[b]));
             let drop = c.remove(rank);
@@ -314,19 +323,26 @@ mod tests {
             let (s1, s2): (f64, f64) = (0..nc)
                 .map(|a| (z1[(a, 0)], z2[(a, 0)]))
                 .fold((0.0, 0.0), |(x, y), (u, v)| (x + u, y + v));
-            let delta = (f / m.node_area() + s2) / s1;
+            let (load, delta) = if by_force {
+                (NormalLoad::Force(f), (f / m.node_area() + s2) / s1)
+            } else {
+                (NormalLoad::Approach(d0), d0)
+            };
             let mut p0 = vec![0.0; m.n()];
             for (a, &q) in c.iter().enumerate() {
                 p0[q] = delta * z1[(a, 0)] - z2[(a, 0)];
             }
             assert!(p0.iter().all(|&v| v >= 0.0), "the premise: p0 >= 0");
-            let r = solve_normal(&k, &h, NormalLoad::Force(f), Some(&p0), 1e-9, 500).unwrap();
+            let r = solve_normal(&k, &h, load, Some(&p0), 1e-9, 500).unwrap();
             assert!(r.contact[drop], "node {drop} must be admitted");
             let dp = (0..m.n())
                 .map(|q| (r.pressure[q] - full.pressure[q]).abs())
                 .fold(0.0, f64::max)
                 / full.max_pressure;
-            assert!(dp < 1e-7, "rank {rank}: {dp:e} from the cold solution");
+            assert!(
+                dp < 1e-7,
+                "{load:?}, rank {rank}: {dp:e} from the cold solution"
+            );
             assert!(
                 r.iterations < 100,
                 "rank {rank}: {} iterations",
