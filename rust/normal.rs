@@ -147,7 +147,12 @@ pub fn solve_normal(
             p.copy_from_slice(p0);
             if force_ctrl {
                 let s = area * p.iter().sum::<f64>();
-                p.iter_mut().for_each(|v| *v *= target / s);
+                // (a warm start so small that its force underflows carries no information)
+                if (target / s).is_finite() {
+                    p.iter_mut().for_each(|v| *v *= target / s);
+                } else {
+                    default_start(&mut p);
+                }
             }
         }
         _ => default_start(&mut p),
@@ -225,7 +230,8 @@ pub fn solve_normal(
         // rounding; the step below would be 0/0 and never admit the nodes that penetrate), or
         // one node carrying a prescribed force. Likewise a direction that rounding made
         // degenerate.
-        let settled = gg <= nc as f64 * (1e-3 * tol * dself * pmax).powi(2);
+        // (norms, not their squares: those overflow for forces beyond ~1e150 N)
+        let settled = gg.sqrt() <= (nc as f64).sqrt() * 1e-3 * tol * dself * pmax;
         if settled || den <= 0.0 || !den.is_finite() {
             // Restart the CG with the penetrating nodes admitted at their local stiffness.
             conjugate = false;
@@ -283,6 +289,24 @@ pub fn solve_normal(
 mod tests {
     use super::*;
     use faer::linalg::solvers::Solve;
+
+    #[test]
+    fn a_warm_start_too_small_to_carry_a_force_is_replaced_by_the_default_start() {
+        // Σ p0 underflows (5e-324 Pa per node): rescaling it to the force gave inf, then NaN.
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let m = &k.mesh;
+        let h: Vec<f64> = (0..m.n())
+            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
+            .collect();
+        let cold = solve_normal(&k, &h, NormalLoad::Force(1e5), None, 1e-10, 1000).unwrap();
+        let mut p0 = vec![0.0; m.n()];
+        p0[m.n() / 2] = 5e-324;
+        for p0 in [p0, vec![5e-324; m.n()]] {
+            let r = solve_normal(&k, &h, NormalLoad::Force(1e5), Some(&p0), 1e-10, 1000).unwrap();
+            assert!((r.normal_force / 1e5 - 1.0).abs() < 1e-12);
+            assert!((r.max_pressure / cold.max_pressure - 1.0).abs() < 1e-8);
+        }
+    }
 
     #[test]
     fn a_warm_start_exact_on_too_small_a_contact_set_converges() {

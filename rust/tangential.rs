@@ -58,7 +58,8 @@ pub(crate) fn project(px: f64, py: f64, g: f64) -> (f64, f64) {
     if m <= g {
         (px, py)
     } else if m > 0.0 {
-        (px * g / m, py * g / m)
+        // (g / m first: px·g overflows for |p|·g > 1.8e308)
+        (px * (g / m), py * (g / m))
     } else {
         (0.0, 0.0)
     }
@@ -80,6 +81,18 @@ pub(crate) fn validate(
         ));
     }
     validate_rolling(roll)?;
+    // (an infinite traction bound would make every relative change zero: "converged" at once)
+    let pmax = pz.iter().copied().fold(0.0, f64::max);
+    if !(roll.friction * pmax).is_finite() {
+        return Err(KernelError::config(
+            "friction",
+            format!(
+                "the traction bound mu * p_max = {} * {pmax} is not finite; for full stick \
+                 use a large but finite coefficient",
+                roll.friction
+            ),
+        ));
+    }
     check_positive("tol", tol)?;
     if max_iter == 0 {
         return Err(KernelError::config("max_iter", "must be >= 1, got 0"));
@@ -201,8 +214,16 @@ pub(crate) fn transient_core(
             residual = change / gmax;
         }
     }
-    // A NaN residual is not converged either: never report a NaN state as a solution.
-    if residual.is_nan() || residual > tol {
+    // A NaN residual is not converged either: never report a NaN state as a solution. (`max`
+    // drops NaN, so a NaN traction need not show in the residual: the state is checked too.)
+    let finite = tx
+        .iter()
+        .chain(&ty)
+        .chain(&sx)
+        .chain(&sy)
+        .all(|v| v.is_finite());
+    if residual.is_nan() || residual > tol || !finite {
+        let residual = if finite { residual } else { f64::NAN };
         return Err(KernelError::Convergence {
             solver: "tangential contact (projected Gauss-Seidel)".into(),
             iterations: sweeps,
@@ -658,6 +679,42 @@ mod tests {
     use super::{assemble, Anderson};
     use crate::influence::Block;
     use crate::Kernel;
+
+    #[test]
+    fn extreme_creepages_and_friction_give_a_solution_or_a_named_error_never_nan() {
+        use super::{solve_transient, Rolling};
+        use crate::{solve_normal, KernelError, NormalLoad};
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let m = &k.mesh;
+        let h: Vec<f64> = (0..m.n())
+            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
+            .collect();
+        let pz = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000)
+            .unwrap()
+            .pressure;
+        let fnorm = 100e3;
+        let roll = |creep_x: f64, friction: f64| Rolling {
+            creep_x,
+            creep_y: 0.0,
+            spin: 0.0,
+            friction,
+        };
+        // A creepage of 1e290: full sliding, |F| = μ Fn (S/d ~ 1e302 still finite; the
+        // projection used to overflow in p·g before dividing by |p|).
+        let r = solve_transient(&k, &pz, &roll(1e290, 0.3), None, None, 1e-10, 100).unwrap();
+        assert!((r.force_x.abs() / (0.3 * fnorm) - 1.0).abs() < 1e-4 && r.force_x < 0.0);
+        // At 1e298, S/d overflows: an error, not a NaN traction reported as converged.
+        let r = solve_transient(&k, &pz, &roll(1e298, 0.3), None, None, 1e-10, 100);
+        assert!(
+            matches!(r, Err(KernelError::Convergence { .. })),
+            "{:?}",
+            r.map(|r| r.force_x)
+        );
+        // A friction coefficient whose bound overflows is refused, by name (it would have made
+        // every relative change zero and the first sweep "converged").
+        let r = solve_transient(&k, &pz, &roll(1e-3, 1e300), None, None, 1e-10, 100);
+        assert!(matches!(r, Err(KernelError::Config { ref field, .. }) if field == "friction"));
+    }
 
     #[test]
     fn stick_and_slip_are_told_by_the_trial_traction() {
