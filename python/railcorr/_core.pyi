@@ -98,7 +98,7 @@ class TangentialSolution:
     @property
     def residual(self) -> float:
         """Final residual, dimensionless: max_I |p_I - Proj_{|q|<=mu p_zI}(p_I - S_I/D_self)|
-        / max_I (mu p_zI) (steady: the change of traction over the last step, same scale)."""
+        / max_I (mu p_zI); steady: of the steady problem, S = W + (D - D') p."""
 
 class ContactKernel:
     """Hexagonal potential area on the equilateral-triangle lattice with its influence tables.
