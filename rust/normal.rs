@@ -286,18 +286,26 @@ pub fn solve_normal(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use faer::linalg::solvers::Solve;
+
+    /// The paper's wheel on rail at l = 1 mm (R_x = 0.5 m, R_y = 0.3 m; 12 × 9 mm potential
+    /// area, E = 210 GPa, ν = 0.28) and its undeformed distance h = x²/(2R_x) + y²/(2R_y), m.
+    pub(crate) fn wheel_on_rail() -> (Kernel, Vec<f64>) {
+        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let m = &k.mesh;
+        let h = (0..m.n())
+            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
+            .collect();
+        (k, h)
+    }
 
     #[test]
     fn a_warm_start_too_small_to_carry_a_force_is_replaced_by_the_default_start() {
         // Σ p0 underflows (5e-324 Pa per node): rescaling it to the force gave inf, then NaN.
-        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let (k, h) = wheel_on_rail();
         let m = &k.mesh;
-        let h: Vec<f64> = (0..m.n())
-            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
-            .collect();
         let cold = solve_normal(&k, &h, NormalLoad::Force(1e5), None, 1e-10, 1000).unwrap();
         let mut p0 = vec![0.0; m.n()];
         p0[m.n() / 2] = 5e-324;
@@ -314,11 +322,8 @@ mod tests {
         // to rounding (e = 0 there), with a node outside that penetrates. The CG step on the
         // set is then 0/0; the solver must admit the node, not stall (it used to restart on
         // the degenerate direction for all its iterations, keeping the warm start's residual).
-        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let (k, h) = wheel_on_rail();
         let m = &k.mesh;
-        let h: Vec<f64> = (0..m.n())
-            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
-            .collect();
         let f = 100e3;
         let full = solve_normal(&k, &h, NormalLoad::Force(f), None, 1e-12, 1000).unwrap();
         let d0 = full.approach;

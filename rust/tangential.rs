@@ -756,11 +756,8 @@ mod tests {
         // natural residual: the reported one, and ≤ tol.
         use super::{project, solve_steady, Rolling};
         use crate::{solve_normal, NormalLoad};
-        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let (k, h) = crate::normal::tests::wheel_on_rail();
         let m = &k.mesh;
-        let h: Vec<f64> = (0..m.n())
-            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
-            .collect();
         let pz = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-12, 1000)
             .unwrap()
             .pressure;
@@ -820,11 +817,7 @@ mod tests {
     fn extreme_creepages_and_friction_give_a_solution_or_a_named_error_never_nan() {
         use super::{solve_transient, Rolling};
         use crate::{solve_normal, KernelError, NormalLoad};
-        let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
-        let m = &k.mesh;
-        let h: Vec<f64> = (0..m.n())
-            .map(|q| m.x[q].powi(2) / 1.0 + m.y[q].powi(2) / 0.6)
-            .collect();
+        let (k, h) = crate::normal::tests::wheel_on_rail();
         let pz = solve_normal(&k, &h, NormalLoad::Force(100e3), None, 1e-10, 1000)
             .unwrap()
             .pressure;
