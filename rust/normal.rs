@@ -234,6 +234,7 @@ pub fn solve_normal(
         let settled = gg.sqrt() <= (nc as f64).sqrt() * 1e-3 * tol * dself * pmax;
         if settled || den <= 0.0 || !den.is_finite() {
             // Restart the CG with the penetrating nodes admitted at their local stiffness.
+            let was_conjugate = conjugate;
             conjugate = false;
             g_old = 1.0;
             let mut added = false;
@@ -244,6 +245,9 @@ pub fn solve_normal(
                 }
             }
             if !added {
+                if was_conjugate && !settled {
+                    continue; // a conjugate direction spoilt by rounding: steepest descent next
+                }
                 iterations = it + 1;
                 break; // nothing left to change: not converged (the residual says by how much)
             }

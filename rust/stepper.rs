@@ -966,8 +966,8 @@ impl Stepper {
                         self.dir_x[q] = 0.0;
                         self.dir_y[q] = 0.0;
                         // S is zero in stick (the factor's solve); what `sx` holds there is
-                        // from a pass in which the node slipped, and a node on its bound is
-                        // reported as slipping, with this S (it drives the wear).
+                        // from a pass in which the node slipped, and would be reported (it
+                        // drives the wear and decides the stick flag in `assemble`).
                         (sx[q], sy[q]) = (0.0, 0.0);
                     }
                 }

@@ -418,7 +418,7 @@ pub(crate) fn assemble(
     // its bound with a large slip antiparallel to p (the natural residual is then g − |p|),
     // and calling it stick would drop its slip, and its wear. In stick S is zero to the
     // tolerance; it is reported as exactly zero.
-    let d = k.tables.get(crate::influence::Block::B11, 0, 0);
+    let d = k.tables.get(Block::B11, 0, 0);
     let stick: Vec<bool> = (0..n)
         .map(|q| {
             let (vx, vy) = (tx[q] - sx[q] / d, ty[q] - sy[q] / d);
