@@ -262,6 +262,10 @@ def test_potential_area_sizing() -> None:
         ({"solver__max_iterations": 0}, "solver.max_iterations"),
         ({"solver__max_iterations": 2**70}, "solver.max_iterations"),  # once an OverflowError
         ({"solver__tolerance": 0.5 + 0.5}, "solver.tolerance"),
+        ({"rolling__steps": 10**7}, "rolling.steps"),  # once ran for days
+        ({"rolling__steps": 10**400}, "rolling.steps"),
+        ({"material__poisson_ratio": 10**400}, "material.poisson_ratio"),  # once OverflowError
+        ({"rolling__creepage_x": -(10**400)}, "rolling.creepage_x"),
     ],
 )
 def test_bad_input_names_the_field(changes: dict[str, Any], field: str) -> None:
@@ -278,6 +282,51 @@ def test_cli_bad_input_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert "material.poisson_ratio" in cap.err and cap.out == ""
     assert main(["contact", str(tmp_path / "missing.toml")]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+def test_cli_unreadable_files_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A directory or non-UTF-8 bytes as the case, a directory as the plot: the path and the
+    reason on stderr, exit 2, no traceback."""
+    assert main(["contact", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert str(tmp_path) in err and "cannot be read" in err
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes(b"[material]\nyoungs_modulus_Pa = 210e9 # \xff\xfe\n")
+    assert main(["contact", str(bad)]) == 2
+    assert "UTF-8" in capsys.readouterr().err
+    case = _write(tmp_path, _case(rolling__mode="transient", rolling__steps=2))
+    plot_dir = tmp_path / "plots"
+    plot_dir.mkdir()
+    assert main(["contact", str(case), "--plot", str(plot_dir)]) == 2
+    cap = capsys.readouterr()
+    assert "railcorr: error:" in cap.err and "Traceback" not in cap.err
+
+
+def test_cli_geometry_outside_the_models(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Inputs the models cannot represent are refused by name, not solved wrongly: an
+    irregularity shorter than two elements (the nodes would sample it aliased: λ = l/2 puts every
+    node on one phase, a flat rail), a curvature ratio beyond the elliptic Hertz estimate (a line
+    contact), an approach whose Hertz force overflows."""
+    short = _case(
+        irregularity__wavelength_m=0.5e-3,
+        irregularity__amplitude_m=1e-6,
+        irregularity__phase_deg=90.0,
+    )
+    assert main(["contact", str(_write(tmp_path, short))]) == 2
+    err = capsys.readouterr().err
+    assert "irregularity.wavelength_m" in err and "2 element sizes" in err
+    line = _case(geometry__curvature_radius_x_m=1e18)
+    assert main(["contact", str(_write(tmp_path, line))]) == 2
+    err = capsys.readouterr().err
+    assert "curvature_radius_x_m" in err and "line contact" in err
+    huge = _case(load__normal_force_N=None, load__approach_m=1e200)
+    assert main(["contact", str(_write(tmp_path, huge))]) == 2
+    assert "approach_m" in capsys.readouterr().err
+    # the limit itself is accepted: λ = 2 l
+    ok = _case(irregularity__wavelength_m=2e-3, irregularity__amplitude_m=1e-6)
+    assert _run_json(capsys, str(_write(tmp_path, ok)))["normal_force_N"] > 0.0
 
 
 def test_cli_edge_of_potential_area(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -314,3 +363,16 @@ def test_plot_normal_only(tmp_path: Path) -> None:
     out = tmp_path / "pressure.png"
     save_contact_plot(out, normal)
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_plot_without_contact_is_quiet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No contact (zero load): the maps are drawn empty, without numpy warnings on stderr."""
+    import warnings
+
+    case = _write(tmp_path, _case(load__normal_force_N=0.0))
+    png = tmp_path / "empty.png"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["contact", str(case), "--plot", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert capsys.readouterr().err == ""

@@ -406,3 +406,72 @@ def test_transient_solver_choice() -> None:
     with pytest.raises(ConfigError) as err:
         rc.TransientRolling(mesh, friction=0.35, solver="fast")
     assert err.value.field == "solver"
+
+
+@pytest.mark.parametrize("solver", ["active-set", "iterative"])
+def test_transient_results_do_not_alias_the_carried_state(solver: str) -> None:
+    """A caller writing into a returned result's arrays does not change the next step (the
+    iterative solver used to warm-start from those very arrays: F_x fell from −12 to −2.3 kN)."""
+    _, mesh, _ = solved(PAPER, 100e3, 4.0)
+    h = mesh.undeformed_distance(PAPER)
+    clean = rc.TransientRolling(mesh, friction=0.35, solver=solver)
+    dirty = rc.TransientRolling(mesh, friction=0.35, solver=solver)
+    for _ in range(6):
+        a = clean.step(h, normal_force_N=100e3, creepage_x=0.002)
+        b = dirty.step(h, normal_force_N=100e3, creepage_x=0.002)
+        b.tangential.traction_x_Pa[:] = 0.0
+        b.tangential.traction_y_Pa[:] = 0.0
+        b.normal.pressure_Pa[:] = -1.0  # would also be refused as a warm start
+    assert b.tangential.force_x_N == a.tangential.force_x_N
+    assert b.normal.normal_force_N == a.normal.normal_force_N
+
+
+@pytest.mark.parametrize("solver", ["active-set", "iterative"])
+def test_transient_refuses_to_roll_on_after_a_failed_step(solver: str) -> None:
+    """After a step that fails once solving has begun (here the contact reaches the edge of the
+    area), both solvers refuse the next step until reset() — the stepper had already moved its
+    sets, so rolling on gave the two solvers different results; after reset() the steps equal a
+    fresh object's."""
+    hz = rc.hertz_for(PAPER, MAT, normal_force_N=100e3)
+    mesh = rc.ContactMesh(rc.PotentialArea.from_hertz(1e-3, hz, 1.15), MAT)
+    h = mesh.undeformed_distance(PAPER)
+    roll = rc.TransientRolling(mesh, friction=0.35, solver=solver)
+    roll.step(h, normal_force_N=100e3, creepage_x=0.002)
+    with pytest.raises(rc.PotentialAreaError):
+        roll.step(h, normal_force_N=400e3, creepage_x=0.002)
+    with pytest.raises(ConfigError, match="reset") as err:
+        roll.step(h, normal_force_N=100e3, creepage_x=0.002)
+    assert err.value.field == "TransientRolling.step" and "PotentialAreaError" in str(err.value)
+    assert roll.step_count == 1
+    roll.reset()
+    fresh = rc.TransientRolling(mesh, friction=0.35, solver=solver)
+    for _ in range(3):
+        a = roll.step(h, normal_force_N=100e3, creepage_x=0.002)
+        b = fresh.step(h, normal_force_N=100e3, creepage_x=0.002)
+        assert a.tangential.force_x_N == b.tangential.force_x_N
+
+
+def test_transient_step_checks_its_arguments() -> None:
+    """Each scalar is a number (a bool is not, though Python counts it as an int) and h is 1-D;
+    a bad one is a ConfigError naming it, not a TypeError from the binding."""
+    _, mesh, _ = solved(PAPER, 100e3, 4.0)
+    h = mesh.undeformed_distance(PAPER)
+    roll = rc.TransientRolling(mesh, friction=0.35)
+    cases: list[tuple[dict[str, object], str]] = [
+        ({"h": h, "normal_force_N": True}, "normal_force_N"),
+        ({"h": h, "approach_m": "1e-4"}, "approach_m"),
+        ({"h": h, "normal_force_N": 1e5, "creepage_x": None}, "creepage_x"),
+        ({"h": h, "normal_force_N": 1e5, "creepage_y": "0.1"}, "creepage_y"),
+        ({"h": h, "normal_force_N": 1e5, "spin_per_m": [0.1]}, "spin_per_m"),
+        ({"h": np.stack([h, h]), "normal_force_N": 1e5}, "h"),
+    ]
+    for kwargs, field in cases:
+        with pytest.raises(ConfigError) as err:
+            roll.step(**kwargs)  # type: ignore[arg-type]
+        assert err.value.field == field
+    assert roll.step_count == 0
+    roll.step(h, normal_force_N=1e5, creepage_x=0.002)  # and the object still works
+    for tol in ("1e-9", 0.0, 1.0):
+        with pytest.raises(ConfigError) as err:
+            rc.solve_normal(mesh, h, normal_force_N=1e5, tol=tol)  # type: ignore[arg-type]
+        assert err.value.field == "tol"

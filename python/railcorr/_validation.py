@@ -21,10 +21,19 @@ def as_float(field: str, value: Any) -> float:
     # numbers.Real admits numpy scalars (np.float32, np.int64) as well as int and float.
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(field, f"expected a number, got {value!r}")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an int beyond the float range (TOML integers are unbounded)
+        x = math.inf
     if not math.isfinite(x):
-        raise ConfigError(field, f"must be finite, got {value!r}")
+        raise ConfigError(field, f"must be finite, got {_short(value)}")
     return x
+
+
+def _short(value: Any) -> str:
+    """repr of ``value``, cut to 60 characters (a 400-digit integer in a message helps nobody)."""
+    r = repr(value)
+    return r if len(r) <= 60 else f"{r[:40]}… ({len(r)} characters)"
 
 
 def positive(field: str, value: Any) -> float:
@@ -80,9 +89,9 @@ def integer(
     else:
         raise ConfigError(field, f"expected an integer, got {value!r}")
     if minimum is not None and n < minimum:
-        raise ConfigError(field, f"must be >= {minimum}, got {value!r}")
+        raise ConfigError(field, f"must be >= {minimum}, got {_short(value)}")
     if maximum is not None and n > maximum:
-        raise ConfigError(field, f"must be <= {maximum}, got {value!r}")
+        raise ConfigError(field, f"must be <= {maximum}, got {_short(value)}")
     return n
 
 
@@ -126,3 +135,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(str(p), "file not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(str(p), f"invalid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(str(p), f"not UTF-8 text (TOML files must be UTF-8): {exc}") from None
+    except OSError as exc:  # a directory, no permission, ...
+        raise ConfigError(str(p), f"cannot be read: {exc.strerror or exc}") from None

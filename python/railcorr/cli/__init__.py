@@ -53,6 +53,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Output piped into e.g. `head`: stop quietly, as Unix tools do.
         sys.stderr.close()
         return 0
+    except OSError as exc:
+        # A file that cannot be written (a --plot or output path that is a directory, no
+        # permission, disk full): the path and the reason, not a traceback.
+        where = exc.filename if exc.filename is not None else "file"
+        print(f"railcorr: error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     return int(status or 0)
 
 

@@ -7,7 +7,7 @@ Tables and keys (SI units in the names; unknown keys are rejected):
 ``[irregularity]`` (optional) wavelength_m, amplitude_m, phase_deg ·
 ``[load]`` exactly one of normal_force_N, approach_m ·
 ``[rolling]`` (optional) mode ("steady" | "transient"), creepage_x, creepage_y, spin_per_m,
-friction, steps ·
+friction, steps (≤ MAX_ROLLING_STEPS) ·
 ``[mesh]`` element_size_m, half_length_m (optional), half_width_m (optional), margin (optional) ·
 ``[solver]`` (optional) tolerance, max_iterations.
 """
@@ -57,6 +57,11 @@ __all__ = [
 _TOP_KEYS = ("material", "geometry", "irregularity", "load", "rolling", "mesh", "solver")
 
 
+#: Most transient steps one case may ask for: 10⁶ element sides (1 km at l = 1 mm, minutes of
+#: computing, a JSON history of ~100 MB) — beyond, a typo rather than a study.
+MAX_ROLLING_STEPS = 1_000_000
+
+
 @dataclass(frozen=True)
 class Load:
     """Exactly one of a normal force (N, ≥ 0) and an approach (m)."""
@@ -92,7 +97,7 @@ class Rolling:
         v.as_float("rolling.creepage_y", self.creepage_y)
         v.as_float("rolling.spin_per_m", self.spin_per_m)
         v.positive("rolling.friction", self.friction)
-        v.integer("rolling.steps", self.steps, minimum=1)
+        v.integer("rolling.steps", self.steps, minimum=1, maximum=MAX_ROLLING_STEPS)
 
 
 @dataclass(frozen=True)
@@ -235,7 +240,9 @@ def parse_case(data: dict[str, Any]) -> ContactCase:
             creepage_y=_num_or("rolling", rl, "creepage_y", 0.0),
             spin_per_m=_num_or("rolling", rl, "spin_per_m", 0.0),
             friction=_num("rolling", rl, "friction"),
-            steps=v.integer("rolling.steps", rl.get("steps", 40), minimum=1),
+            steps=v.integer(
+                "rolling.steps", rl.get("steps", 40), minimum=1, maximum=MAX_ROLLING_STEPS
+            ),
         )
     ms = _section(data, "mesh", ("element_size_m", "half_length_m", "half_width_m", "margin"))
     mesh = MeshSpec(

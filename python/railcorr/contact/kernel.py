@@ -28,7 +28,7 @@ from scipy.sparse import csgraph
 from railcorr import _core
 from railcorr import _validation as v
 from railcorr.contact.theory import HertzContact, e_star, hertz_contact, shear_modulus
-from railcorr.errors import ConfigError
+from railcorr.errors import ConfigError, ConvergenceError
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -72,8 +72,9 @@ class PotentialAreaError(ConfigError):
             "mesh.half_length_m/half_width_m",
             "the contact set reaches the edge of the potential contact area "
             f"(half_length_m = {area.half_length_m:g}, half_width_m = {area.half_width_m:g}); "
-            "enlarge the potential area (or leave half_length_m/half_width_m out for the automatic "
-            "size from a Hertz estimate)",
+            "enlarge it: set half_length_m/half_width_m larger or, where they are sized "
+            "automatically from the Hertz ellipse, raise mesh.margin (a non-Hertzian contact, "
+            "e.g. over an irregularity, can outgrow the Hertz ellipse)",
         )
 
 
@@ -279,7 +280,17 @@ class ContactMesh:
         irregularity: Irregularity | None = None,
         distance_m: float = 0.0,
     ) -> FloatArray:
-        """h at the inner nodes for ``geometry`` (+ ``irregularity`` after travelling s), m."""
+        """h at the inner nodes for ``geometry`` (+ ``irregularity`` after travelling s), m.
+
+        An irregularity shorter than two element sides is refused: the nodes would sample it
+        aliased, as a longer wave or a constant (λ = l/2 puts every node on the same phase).
+        """
+        if irregularity is not None and irregularity.wavelength_m < 2.0 * self.element_size_m:
+            raise ConfigError(
+                "irregularity.wavelength_m",
+                f"must be >= 2 element sizes ({2.0 * self.element_size_m:g} m) to be represented "
+                f"on the mesh, got {irregularity.wavelength_m!r}",
+            )
         return undeformed_distance(self.x, self.y, geometry, irregularity, distance_m)
 
     @cached_property
@@ -531,6 +542,14 @@ def _normal_from_core(mesh: ContactMesh, sol: Any, elapsed: float) -> NormalResu
     )
 
 
+def _tolerance(tol: Any) -> float:
+    """A solver tolerance: a relative residual in (0, 1)."""
+    t = v.positive("tol", tol)
+    if t >= 1.0:
+        raise ConfigError("tol", f"must be < 1 (a relative residual), got {tol!r}")
+    return t
+
+
 def solve_normal(
     mesh: ContactMesh,
     h: ArrayLike,
@@ -572,7 +591,7 @@ def solve_normal(
         approach_m=approach_m,
         normal_force_N=normal_force_N,
         initial_pressure=p0,
-        tol=tol,
+        tol=_tolerance(tol),
         max_iter=v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS),
     )
     res = _normal_from_core(mesh, sol, time.perf_counter() - t0)
@@ -645,7 +664,7 @@ def solve_tangential(
         steady=bool(steady),
         initial_tx=init_x,
         initial_ty=init_y,
-        tol=tol,
+        tol=_tolerance(tol),
         max_iter=v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS),
     )
     return _tangential_from_core(sol, time.perf_counter() - t0)
@@ -732,9 +751,7 @@ class TransientRolling:
     ) -> None:
         self.mesh = mesh
         self.friction = v.positive("friction", friction)
-        self.tol = v.positive("tol", tol)
-        if self.tol >= 1.0:
-            raise ConfigError("tol", f"must be < 1 (a relative residual), got {tol!r}")
+        self.tol = _tolerance(tol)
         self.max_iter = v.integer("max_iter", max_iter, minimum=1, maximum=MAX_ITERATIONS)
         self.compute_gap = bool(compute_gap)
         choice = v.choice("solver", solver, ("auto", "active-set", "iterative"))
@@ -744,6 +761,10 @@ class TransientRolling:
         self._stepper = _core.TransientStepper(mesh.kernel) if choice == "active-set" else None
         self._normal: NormalResult | None = None
         self._tangential: TangentialResult | None = None
+        # The iterative solver's warm start: copies, so that a caller writing into the arrays
+        # of a returned result does not change the next step.
+        self._carry: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        self._failed: str | None = None
         self._step = 0
 
     @property
@@ -775,6 +796,8 @@ class TransientRolling:
             self._stepper.reset()
         self._normal = None
         self._tangential = None
+        self._carry = None
+        self._failed = None
         self._step = 0
 
     def step(
@@ -790,34 +813,60 @@ class TransientRolling:
         """Advance by one element side: normal problem for ``h`` (m) and the load, then the
         tangential step with the creepages (ξ, η dimensionless; φ in 1/m).
 
-        The hot path of the corrugation simulation (~36 000 calls per passage): the kernel is
-        called directly, since it validates its arguments itself (array lengths, NaN, exactly one
-        of force and approach — raising ConfigError naming them); the parameters fixed for the
-        run (μ, tol, max_iter) were validated once in the constructor.
+        The hot path of the corrugation simulation (~36 000 calls per passage): the scalars are
+        type-checked here (a number, not a bool) and the kernel validates the rest itself
+        (array length, NaN, exactly one of force and approach), raising ConfigError naming the
+        argument; μ, tol and max_iter were validated once in the constructor.
+
+        A step that fails after the solve has begun — the contact reaching the edge of the
+        potential area (:class:`PotentialAreaError`) or a solver that does not converge
+        (:class:`~railcorr.errors.ConvergenceError`) — leaves no valid state to roll on from:
+        the next call raises until :meth:`reset` (both solvers alike).
         """
+        if self._failed is not None:
+            raise ConfigError(
+                "TransientRolling.step",
+                f"an earlier step failed ({self._failed}); call reset() to roll from rest again "
+                "(or build a larger mesh)",
+            )
         hv = np.ascontiguousarray(h, dtype=float)
-        if self._stepper is not None:
-            ns, ts = self._stepper.step(
-                hv,
-                approach_m=approach_m,
-                normal_force_N=normal_force_N,
-                creepage_x=creepage_x,
-                creepage_y=creepage_y,
-                spin_per_m=spin_per_m,
-                friction=self.friction,
-                tol=self.tol,
-                max_iter=self.max_iter,
-                want_gap=self.compute_gap,
-            )
-            t_normal, t_tang = self._stepper.last_times_s
-            normal = _normal_from_core(self.mesh, ns, t_normal)
-            if normal.touches_boundary:
-                raise PotentialAreaError(self.mesh.area)
-            tang = _tangential_from_core(ts, t_tang)
-        else:
-            normal, tang = self._iterative_step(
-                hv, normal_force_N, approach_m, creepage_x, creepage_y, spin_per_m
-            )
+        if hv.ndim != 1:
+            raise ConfigError("h", f"expected a 1-D array of N node values, got shape {hv.shape}")
+        force = None if normal_force_N is None else v.as_float("normal_force_N", normal_force_N)
+        approach = None if approach_m is None else v.as_float("approach_m", approach_m)
+        xi = v.as_float("creepage_x", creepage_x)
+        eta = v.as_float("creepage_y", creepage_y)
+        phi = v.as_float("spin_per_m", spin_per_m)
+        try:
+            if self._stepper is not None:
+                ns, ts = self._stepper.step(
+                    hv,
+                    approach_m=approach,
+                    normal_force_N=force,
+                    creepage_x=xi,
+                    creepage_y=eta,
+                    spin_per_m=phi,
+                    friction=self.friction,
+                    tol=self.tol,
+                    max_iter=self.max_iter,
+                    want_gap=self.compute_gap,
+                )
+                t_normal, t_tang = self._stepper.last_times_s
+                normal = _normal_from_core(self.mesh, ns, t_normal)
+                if normal.touches_boundary:
+                    raise PotentialAreaError(self.mesh.area)
+                tang = _tangential_from_core(ts, t_tang)
+            else:
+                normal, tang = self._iterative_step(hv, force, approach, xi, eta, phi)
+                self._carry = (
+                    normal.pressure_Pa.copy(),
+                    tang.traction_x_Pa.copy(),
+                    tang.traction_y_Pa.copy(),
+                )
+        except (PotentialAreaError, ConvergenceError) as exc:
+            # (the stepper has already moved its sets and factors at this point)
+            self._failed = f"{type(exc).__name__}: {exc}"
+            raise
         self._normal, self._tangential = normal, tang
         self._step += 1
         return RollingStep(self._step, self.distance_m, normal, tang)
@@ -833,13 +882,13 @@ class TransientRolling:
     ) -> tuple[NormalResult, TangentialResult]:
         """One step by the iterative kernel calls, warm-started from the previous step."""
         kern = self.mesh.kernel
-        prev_n, prev_t = self._normal, self._tangential
+        carry = self._carry
         t0 = time.perf_counter()
         ns = kern.solve_normal(
             h,
             approach_m=approach_m,
             normal_force_N=normal_force_N,
-            initial_pressure=None if prev_n is None else prev_n.pressure_Pa,
+            initial_pressure=None if carry is None else carry[0],
             tol=self.tol,
             max_iter=self.max_iter,
         )
@@ -853,8 +902,8 @@ class TransientRolling:
             creepage_y=creepage_y,
             spin_per_m=spin_per_m,
             friction=self.friction,
-            previous_tx=None if prev_t is None else prev_t.traction_x_Pa,
-            previous_ty=None if prev_t is None else prev_t.traction_y_Pa,
+            previous_tx=None if carry is None else carry[1],
+            previous_ty=None if carry is None else carry[2],
             tol=self.tol,
             max_iter=self.max_iter,
         )

@@ -83,16 +83,17 @@ def plot_contact(
             tri, _all_nodes(t.traction_Pa, n_all) / 1e6, shading="gouraud", cmap="magma"
         )
         fig.colorbar(pc, ax=ax, label="tangential traction |p_t| [MPa]")
-        ax.quiver(
-            mesh.x[sel] * _MM,
-            mesh.y[sel] * _MM,
-            t.traction_x_Pa[sel],
-            t.traction_y_Pa[sel],
-            color="c",
-            angles="xy",
-            pivot="mid",
-            width=0.003,
-        )
+        if sel.size:  # (no contact: quiver would warn on the empty selection)
+            ax.quiver(
+                mesh.x[sel] * _MM,
+                mesh.y[sel] * _MM,
+                t.traction_x_Pa[sel],
+                t.traction_y_Pa[sel],
+                color="c",
+                angles="xy",
+                pivot="mid",
+                width=0.003,
+            )
         frame(
             ax,
             f"traction on wheel: Fx = {t.force_x_N / 1e3:.2f} kN, Fy = {t.force_y_N / 1e3:.2f} kN",

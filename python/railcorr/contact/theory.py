@@ -160,7 +160,15 @@ def hertz_contact(
         g = 1.0
     else:
         # g = b/a in (0, 1): the residual falls from +inf (g → 0) to < 0 at g_hi.
-        g = float(optimize.brentq(_ratio_equation, 1e-9, g_hi, args=(ratio,), xtol=1e-15))
+        g_lo = 1e-9
+        if _ratio_equation(g_lo, ratio) <= 0.0:
+            raise ConfigError(
+                "curvature_radius_x_m/curvature_radius_y_m",
+                f"curvatures {coef_large / coef_small:.3g} times apart (radii {rx:g} and {ry:g} m) "
+                f"give an ellipse of semi-axis ratio below {g_lo:g}: a line contact, outside the "
+                "elliptic Hertz model",
+            )
+        g = float(optimize.brentq(_ratio_equation, g_lo, g_hi, args=(ratio,), xtol=1e-15))
     kme_m = _k_minus_e_over_m(g)
     k_m = _ellip_k(g)
 
@@ -179,7 +187,14 @@ def hertz_contact(
             fn = 0.0
         else:
             _, _, _, delta_unit = from_force(1.0)
-            fn = (delta_req / delta_unit) ** 1.5
+            try:
+                fn = (delta_req / delta_unit) ** 1.5
+            except OverflowError:
+                fn = math.inf
+            if not math.isfinite(fn):
+                raise ConfigError(
+                    "approach_m", f"{delta_req!r} m gives a normal force beyond the float range"
+                )
     a_big, b_small, p0, delta = from_force(fn)
     if coef_x <= coef_y:  # smaller curvature along x → larger semi-axis along x
         ax, by = a_big, b_small
