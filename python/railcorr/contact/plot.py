@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.tri import Triangulation
 
 from railcorr._io import write_atomic
-from railcorr.contact.kernel import NormalResult, TangentialResult, _level_function
+from railcorr.contact.kernel import ContactMesh, NormalResult, TangentialResult, _level_function
 
 __all__ = ["plot_contact", "save_contact_plot"]
 
@@ -83,17 +83,7 @@ def plot_contact(
             tri, _all_nodes(t.traction_Pa, n_all) / 1e6, shading="gouraud", cmap="magma"
         )
         fig.colorbar(pc, ax=ax, label="tangential traction |p_t| [MPa]")
-        if sel.size:  # (no contact: quiver would warn on the empty selection)
-            ax.quiver(
-                mesh.x[sel] * _MM,
-                mesh.y[sel] * _MM,
-                t.traction_x_Pa[sel],
-                t.traction_y_Pa[sel],
-                color="c",
-                angles="xy",
-                pivot="mid",
-                width=0.003,
-            )
+        _vectors(ax, mesh, sel, t.traction_x_Pa, t.traction_y_Pa, "c")
         frame(
             ax,
             f"traction on wheel: Fx = {t.force_x_N / 1e3:.2f} kN, Fy = {t.force_y_N / 1e3:.2f} kN",
@@ -127,23 +117,29 @@ def plot_contact(
         ax = axes[3]
         pc = ax.tripcolor(tri, _all_nodes(t.slip_m, n_all) * 1e6, shading="gouraud", cmap="cividis")
         fig.colorbar(pc, ax=ax, label="local shift |S| per step [µm]")
-        moving = sel[t.slip_m[sel] > 0.0]
-        if moving.size:
-            ax.quiver(
-                mesh.x[moving] * _MM,
-                mesh.y[moving] * _MM,
-                t.slip_x_m[moving],
-                t.slip_y_m[moving],
-                color="w",
-                angles="xy",
-                pivot="mid",
-                width=0.003,
-            )
+        _vectors(ax, mesh, sel[t.slip_m[sel] > 0.0], t.slip_x_m, t.slip_y_m, "w")
         frame(ax, "slip (local shift S, eq 8)")
     if title:
         fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def _vectors(
+    ax: Axes, mesh: ContactMesh, sel: np.ndarray, u: np.ndarray, v: np.ndarray, color: str
+) -> None:
+    """Arrows (u, v) at the nodes ``sel``; none for an empty selection (quiver would warn)."""
+    if sel.size:
+        ax.quiver(
+            mesh.x[sel] * _MM,
+            mesh.y[sel] * _MM,
+            u[sel],
+            v[sel],
+            color=color,
+            angles="xy",
+            pivot="mid",
+            width=0.003,
+        )
 
 
 def save_contact_plot(
