@@ -96,12 +96,23 @@ impl Integrator {
     /// sub-triangles cancel ((|P|/l)³ of the digits would be lost), and the integrand is smooth
     /// on the hexagon, so a collapsed 16×16 Gauss rule per triangle is used instead (its error is
     /// below 1e-13 relative from |P| = 5 l on; the two agree there to 2e-12, see the tests).
+    ///
+    /// Integrated on the unit lattice and scaled by l (D is homogeneous of degree 1 in length:
+    /// ∫λ/r dA over the pyramid ∝ l²/l), so that no intermediate — the sub-triangles' cross
+    /// products ∝ l², r² — under- or overflows for extreme l (l = 1e-170 or 1e160 gave NaN).
+    /// An offset beyond the float range in units of l contributes zero (the point-load value
+    /// there is below 1e-300 of the self-coefficient).
     pub fn pyramid(&self, l: f64, px: f64, py: f64) -> Coeffs {
-        if px.hypot(py) >= FAR * l {
-            self.pyramid_far(l, px, py)
-        } else {
-            self.pyramid_exact(l, px, py)
+        let (ux, uy) = (px / l, py / l);
+        if !(ux.is_finite() && uy.is_finite() && ux.hypot(uy).is_finite()) {
+            return [0.0; 4];
         }
+        let c = if ux.hypot(uy) >= FAR {
+            self.pyramid_far(1.0, ux, uy)
+        } else {
+            self.pyramid_exact(1.0, ux, uy)
+        };
+        c.map(|v| v * l)
     }
 
     /// Far-field rule: collapsed (Duffy) tensor Gauss–Legendre on each of the six triangles.
@@ -122,10 +133,11 @@ impl Integrator {
                     let lam = 1.0 - r1 - r2; // barycentric coordinate of the centre
                     let wt = wu * wv * 0.25 * u * 2.0 * area * lam;
                     let (dx, dy) = (px - qx, py - qy);
-                    let r2d = dx * dx + dy * dy;
-                    let r = r2d.sqrt();
+                    let r = dx.hypot(dy);
                     let f = wt / r;
-                    let (cc, ss, cs) = (dx * dx / r2d, dy * dy / r2d, dx * dy / r2d);
+                    // (direction cosines from r, not r²: r² overflows for offsets ~1e155 l)
+                    let (c, sn) = (dx / r, dy / r);
+                    let (cc, ss, cs) = (c * c, sn * sn, c * sn);
                     s[0] += f;
                     s[1] += f * ((1.0 - nu) + nu * cc);
                     s[2] += f * ((1.0 - nu) + nu * ss);
@@ -877,6 +889,132 @@ mod tests {
     }
 
     #[test]
+    fn near_coefficients_equal_an_independent_polar_integration() {
+        // Reference values: the pyramid integral in polar coordinates about the field point P,
+        // exact along each ray (the load is piecewise linear along it), adaptive quadrature in
+        // the angle (scipy `quad`, epsrel 1e-14) between the directions of the vertices — a
+        // method independent of this module's sub-triangle formulas;
+        // `tests/test_contact_influence.py` repeats the computation. G = 1, ν = 0.28, l = 1;
+        // offsets as lattice indices (i, j) at ((i + j/2) l, j √3/2 l): the self-coefficient,
+        // the first two rings (vertices and edges of the pyramids), and a point inside one of
+        // its triangles, where the off-node formulas take the signed sub-triangles.
+        const REF: [((f64, f64), Coeffs); 8] = [
+            (
+                (0.0, 0.0),
+                [
+                    6.541524355768515e-1,
+                    7.813487424945728e-1,
+                    7.813487424945725e-1,
+                    0.0,
+                ],
+            ),
+            (
+                (1.0, 0.0),
+                [
+                    2.180508118589505e-1,
+                    2.912593134899674e-1,
+                    2.29639848173081e-1,
+                    0.0,
+                ],
+            ),
+            (
+                (0.0, 1.0),
+                [
+                    2.180508118589504e-1,
+                    2.450447145023026e-1,
+                    2.758544471607458e-1,
+                    2.668201116601882e-2,
+                ],
+            ),
+            (
+                (1.0, 1.0),
+                [
+                    1.171562542893385e-1,
+                    1.503367256895767e-1,
+                    1.295365484460652e-1,
+                    1.801348189610001e-2,
+                ],
+            ),
+            (
+                (2.0, 0.0),
+                [
+                    1.00894557569612e-1,
+                    1.388838324618865e-1,
+                    1.021420550655199e-1,
+                    0.0,
+                ],
+            ),
+            (
+                (-1.0, 2.0),
+                [
+                    1.171562542893386e-1,
+                    1.191364598243095e-1,
+                    1.607368143113327e-1,
+                    0.0,
+                ],
+            ),
+            (
+                (2.0, 1.0),
+                [
+                    7.570972576937154e-2,
+                    1.015781469634117e-1,
+                    7.928397570786476e-2,
+                    8.777689405225834e-3,
+                ],
+            ),
+            (
+                (0.3, 0.2),
+                [
+                    4.938458809145608e-1,
+                    5.989083170614005e-1,
+                    5.808346206789394e-1,
+                    9.06515334366393e-3,
+                ],
+            ),
+        ];
+        let integ = Integrator::new(1.0, 0.28);
+        for ((i, j), want) in REF {
+            let (px, py) = (i + 0.5 * j, j * 0.5 * 3f64.sqrt());
+            let got = integ.pyramid(1.0, px, py);
+            for k in 0..4 {
+                // relative to the self-coefficient D33(0) for the (near-)zero D12 entries
+                let err = (got[k] - want[k]).abs() / want[k].abs().max(REF[0].1[0]);
+                assert!(
+                    err < 1e-12,
+                    "({i}, {j}) block {k}: {} vs {}",
+                    got[k],
+                    want[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn extreme_element_sizes_and_offsets_stay_finite_and_scale_linearly() {
+        // D is homogeneous of degree 1 in length; integrated on the unit lattice, the
+        // coefficients are exact (to rounding) for any l in the float range, and an offset beyond
+        // it contributes zero instead of NaN (once: l = 1e-170 or 1e160 gave NaN tables).
+        let integ = Integrator::new(G, NU);
+        let unit = integ.pyramid(1.0, 1.5, 0.866);
+        for l in [1e-170, 1e-30, 1e-3, 1e30, 1e160] {
+            let c = integ.pyramid(l, 1.5 * l, 0.866 * l);
+            for k in 0..4 {
+                assert!(
+                    ((c[k] / l - unit[k]) / unit[1]).abs() < 1e-14,
+                    "l = {l}, block {k}"
+                );
+            }
+        }
+        for (l, px) in [(1e-3, 1e160), (1e-3, 1e300), (1e-300, 1e300)] {
+            let c = integ.pyramid(l, px, px);
+            assert!(
+                c.iter().all(|v| v.is_finite() && v.abs() <= unit[1]),
+                "{c:?}"
+            );
+        }
+    }
+
+    #[test]
     fn agrees_with_brute_force_quadrature_off_the_pyramid() {
         let integ = Integrator::new(G, NU);
         let l = 1e-3;
@@ -891,7 +1029,7 @@ mod tests {
             for k in 0..4 {
                 let scale = c[1].abs();
                 assert!(
-                    (c[k] - b[k]).abs() < 1e-9 * scale,
+                    (c[k] - b[k]).abs() < 1e-10 * scale,
                     "block {k} at ({px},{py}): {} vs {}",
                     c[k],
                     b[k]

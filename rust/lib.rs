@@ -68,6 +68,19 @@ impl Kernel {
         let mesh = Mesh::new(l, half_length, half_width)?;
         let g = e / (2.0 * (1.0 + nu));
         let integ = Integrator::new(g, nu);
+        // The self-coefficient (1 − ν)/(πG)·3√3 ln√3·l bounds every entry; it and its inverse
+        // (the solvers' local stiffness) must be normal floats, or the tables would hold
+        // inf/NaN (E = 1e-320) or zeros (E = 1e300 with l = 1e-10) and every solve fail obscurely.
+        let d_self = integ.pyramid(l, 0.0, 0.0)[Block::B33 as usize];
+        if !(d_self.is_normal() && (1.0 / d_self).is_normal()) {
+            return Err(KernelError::config(
+                "youngs_modulus_Pa/element_size_m",
+                format!(
+                    "E = {e:e} Pa with l = {l:e} m gives influence coefficients ({d_self:e} m/Pa) \
+                     outside the floating-point range"
+                ),
+            ));
+        }
         let tables = Tables::new(&mesh, &integ);
         Ok(Kernel {
             mesh,

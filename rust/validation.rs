@@ -438,6 +438,25 @@ fn invalid_input_names_the_field() {
         field(Kernel::new(-1e-3, 1e-2, 1e-2, E, 0.3)).as_deref(),
         Some("element_size_m")
     );
+    // coefficients outside the float range: inf (a subnormal E) or subnormal (E huge, l tiny)
+    for (l, e) in [(1e-3, 1e-320), (1e-10, 1e300)] {
+        assert_eq!(
+            field(Kernel::new(l, 10.0 * l, 10.0 * l, e, 0.3)).as_deref(),
+            Some("youngs_modulus_Pa/element_size_m"),
+            "l = {l}, E = {e}"
+        );
+    }
+    // the float range's far ends still work: every table entry finite, the self-coefficient
+    // exactly l times the unit one
+    for l in [1e-150, 1e100] {
+        let k = Kernel::new(l, 5.0 * l, 4.0 * l, 1.0, 0.3).unwrap();
+        let d = k.influence_matrix(3, 3).unwrap();
+        assert!(d.iter().all(|v| v.is_finite()));
+        let unit = Kernel::new(1.0, 5.0, 4.0, 1.0, 0.3).unwrap();
+        let d1 = unit.influence_offset(3, 3, 0.0, 0.0).unwrap();
+        let dl = k.influence_offset(3, 3, 0.0, 0.0).unwrap();
+        assert!((dl / (l * d1) - 1.0).abs() < 1e-14);
+    }
     let (k, mut h) = paper_kernel(1e-3);
     let f = |r: crate::Result<crate::NormalResult>| r.unwrap_err().field().map(str::to_string);
     assert_eq!(
