@@ -464,6 +464,7 @@ def test_transient_step_checks_its_arguments() -> None:
         ({"h": h, "normal_force_N": 1e5, "creepage_y": "0.1"}, "creepage_y"),
         ({"h": h, "normal_force_N": 1e5, "spin_per_m": [0.1]}, "spin_per_m"),
         ({"h": np.stack([h, h]), "normal_force_N": 1e5}, "h"),
+        ({"h": ["a"] * h.size, "normal_force_N": 1e5}, "h"),
     ]
     for kwargs, field in cases:
         with pytest.raises(ConfigError) as err:

@@ -829,7 +829,10 @@ class TransientRolling:
                 f"an earlier step failed ({self._failed}); call reset() to roll from rest again "
                 "(or build a larger mesh)",
             )
-        hv = np.ascontiguousarray(h, dtype=float)
+        try:
+            hv = np.ascontiguousarray(h, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError("h", f"expected an array of N numbers: {exc}") from None
         if hv.ndim != 1:
             raise ConfigError("h", f"expected a 1-D array of N node values, got shape {hv.shape}")
         force = None if normal_force_N is None else v.as_float("normal_force_N", normal_force_N)
