@@ -68,7 +68,8 @@ impl Kernel {
         let mesh = Mesh::new(l, half_length, half_width)?;
         let g = e / (2.0 * (1.0 + nu));
         let integ = Integrator::new(g, nu);
-        // The self-coefficient (1 − ν)/(πG)·3√3 ln√3·l bounds every entry; it and its inverse
+        // The self-coefficient (1 − ν)/(πG)·3√3 ln√3·l bounds every entry (within the factor
+        // (1 − ν/2)/(1 − ν) < 2 of D11 over D33 at the node); it and its inverse
         // (the solvers' local stiffness) must be normal floats, or the tables would hold
         // inf/NaN (E = 1e-320) or zeros (E = 1e300 with l = 1e-10) and every solve fail obscurely.
         let d_self = integ.pyramid(l, 0.0, 0.0)[Block::B33 as usize];
