@@ -73,6 +73,9 @@ pub struct Integrator {
 /// Distance, in element sides, from which the far-field rule is used.
 pub const FAR: f64 = 5.0;
 
+/// Distance, in element sides, from which a pyramid is its point load (to rounding).
+const POINT_LOAD: f64 = 1e100;
+
 /// The four coefficient blocks [D33, D11, D22, D12] at one offset, m/Pa.
 pub type Coeffs = [f64; 4];
 
@@ -100,14 +103,25 @@ impl Integrator {
     /// Integrated on the unit lattice and scaled by l (D is homogeneous of degree 1 in length:
     /// ∫λ/r dA over the pyramid ∝ l²/l), so that no intermediate — the sub-triangles' cross
     /// products ∝ l², r² — under- or overflows for extreme l (l = 1e-170 or 1e160 gave NaN).
-    /// An offset beyond the float range in units of l contributes zero (the point-load value
-    /// there is below 1e-300 of the self-coefficient).
+    /// Beyond `POINT_LOAD`·l the pyramid is its point load V·A(P) (V = √3/2 l²; relative error
+    /// (l/|P|)²/16 < 1e-200, below rounding; r² of the Gauss rule would overflow from ~1e154 l
+    /// on), and an offset beyond the float range in units of l contributes zero.
     pub fn pyramid(&self, l: f64, px: f64, py: f64) -> Coeffs {
         let (ux, uy) = (px / l, py / l);
-        if !(ux.is_finite() && uy.is_finite() && ux.hypot(uy).is_finite()) {
-            return [0.0; 4];
-        }
-        let c = if ux.hypot(uy) >= FAR {
+        let r = ux.hypot(uy);
+        let c = if !r.is_finite() {
+            [0.0; 4]
+        } else if r >= POINT_LOAD {
+            let (c, s) = (ux / r, uy / r);
+            let nu = self.nu;
+            let f = 0.5 * 3f64.sqrt() / r * self.scale;
+            [
+                f * (1.0 - nu),
+                f * ((1.0 - nu) + nu * c * c),
+                f * ((1.0 - nu) + nu * s * s),
+                f * nu * c * s,
+            ]
+        } else if r >= FAR {
             self.pyramid_far(1.0, ux, uy)
         } else {
             self.pyramid_exact(1.0, ux, uy)
@@ -133,11 +147,10 @@ impl Integrator {
                     let lam = 1.0 - r1 - r2; // barycentric coordinate of the centre
                     let wt = wu * wv * 0.25 * u * 2.0 * area * lam;
                     let (dx, dy) = (px - qx, py - qy);
-                    let r = dx.hypot(dy);
+                    let r2d = dx * dx + dy * dy; // (|P| ≤ POINT_LOAD l here: no overflow)
+                    let r = r2d.sqrt();
                     let f = wt / r;
-                    // (direction cosines from r, not r²: r² overflows for offsets ~1e155 l)
-                    let (c, sn) = (dx / r, dy / r);
-                    let (cc, ss, cs) = (c * c, sn * sn, c * sn);
+                    let (cc, ss, cs) = (dx * dx / r2d, dy * dy / r2d, dx * dy / r2d);
                     s[0] += f;
                     s[1] += f * ((1.0 - nu) + nu * cc);
                     s[2] += f * ((1.0 - nu) + nu * ss);
@@ -1011,6 +1024,27 @@ mod tests {
                 c.iter().all(|v| v.is_finite() && v.abs() <= unit[1]),
                 "{c:?}"
             );
+        }
+        // Either side of the switch to the point load (|P| = 1e100 l): r·D equals the point
+        // load's V·A(P)·r, V = √3/2 l², A33 = (1 − ν)/(πG r), A12 = ν c s/(πG r) — by the Gauss
+        // rule just inside, by the formula just outside.
+        let (c, s) = (0.6, 0.8);
+        let v = 0.5 * 3f64.sqrt();
+        let point = [
+            v * (1.0 - NU),
+            v * ((1.0 - NU) + NU * c * c),
+            v * ((1.0 - NU) + NU * s * s),
+            v * NU * c * s,
+        ]
+        .map(|x| x / (PI * G));
+        for r in [0.99e100, 1.01e100] {
+            let d = integ.pyramid(1.0, r * c, r * s);
+            for k in 0..4 {
+                assert!(
+                    (d[k] * r / point[k] - 1.0).abs() < 1e-13,
+                    "r = {r:e}, block {k}"
+                );
+            }
         }
     }
 

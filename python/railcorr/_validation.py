@@ -20,7 +20,7 @@ def as_float(field: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise naming ``field``."""
     # numbers.Real admits numpy scalars (np.float32, np.int64) as well as int and float.
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(field, f"expected a number, got {value!r}")
+        raise ConfigError(field, f"expected a number, got {_short(value)}")
     try:
         x = float(value)
     except OverflowError:  # an int beyond the float range (TOML integers are unbounded)
@@ -40,7 +40,7 @@ def positive(field: str, value: Any) -> float:
     """A finite number > 0."""
     x = as_float(field, value)
     if x <= 0.0:
-        raise ConfigError(field, f"must be > 0, got {value!r}")
+        raise ConfigError(field, f"must be > 0, got {_short(value)}")
     return x
 
 
@@ -48,7 +48,7 @@ def non_negative(field: str, value: Any) -> float:
     """A finite number >= 0."""
     x = as_float(field, value)
     if x < 0.0:
-        raise ConfigError(field, f"must be >= 0, got {value!r}")
+        raise ConfigError(field, f"must be >= 0, got {_short(value)}")
     return x
 
 
@@ -68,7 +68,7 @@ def in_range(
     if not (lo_ok and hi_ok):
         lb = "(" if low_open else "["
         rb = ")" if high_open else "]"
-        raise ConfigError(field, f"must be in {lb}{low:g}, {high:g}{rb}, got {value!r}")
+        raise ConfigError(field, f"must be in {lb}{low:g}, {high:g}{rb}, got {_short(value)}")
     return x
 
 
@@ -87,7 +87,7 @@ def integer(
     ):
         n = int(float(value))
     else:
-        raise ConfigError(field, f"expected an integer, got {value!r}")
+        raise ConfigError(field, f"expected an integer, got {_short(value)}")
     if minimum is not None and n < minimum:
         raise ConfigError(field, f"must be >= {minimum}, got {_short(value)}")
     if maximum is not None and n > maximum:
@@ -99,7 +99,9 @@ def choice(field: str, value: Any, allowed: Iterable[str]) -> str:
     """One of a fixed set of strings."""
     options = tuple(allowed)
     if value not in options:
-        raise ConfigError(field, f"must be one of {', '.join(map(repr, options))}, got {value!r}")
+        raise ConfigError(
+            field, f"must be one of {', '.join(map(repr, options))}, got {_short(value)}"
+        )
     return str(value)
 
 
@@ -121,7 +123,7 @@ def table(section: str, parent: Mapping[str, Any], name: str) -> dict[str, Any]:
     value = parent.get(name, {})
     if not isinstance(value, dict):
         where = f"{section}.{name}" if section else name
-        raise ConfigError(where, f"expected a table, got {value!r}")
+        raise ConfigError(where, f"expected a table, got {_short(value)}")
     return value
 
 

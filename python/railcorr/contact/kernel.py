@@ -544,10 +544,7 @@ def _normal_from_core(mesh: ContactMesh, sol: Any, elapsed: float) -> NormalResu
 
 def _tolerance(tol: Any) -> float:
     """A solver tolerance: a relative residual in (0, 1)."""
-    t = v.positive("tol", tol)
-    if t >= 1.0:
-        raise ConfigError("tol", f"must be < 1 (a relative residual), got {tol!r}")
-    return t
+    return v.in_range("tol", tol, 0.0, 1.0, low_open=True, high_open=True)
 
 
 def solve_normal(
