@@ -2,12 +2,12 @@
 
 Sections (each optional; units in the key names; see docs/case.md):
 
-``[vehicle]`` :class:`~railcorr.interaction.settings.Vehicle` · ``[wheelset]``
+``[vehicle]`` :class:`~railcorr.sections.Vehicle` · ``[wheelset]``
 :class:`~railcorr.wheelset.WheelsetConfig` · ``[track]`` :class:`~railcorr.track.TrackParameters`
 · ``[contact]`` :class:`~railcorr.contact.settings.ContactSettings` · ``[rails]``
-:class:`~railcorr.interaction.settings.Rails` · ``[irregularity]``
+:class:`~railcorr.sections.Rails` · ``[irregularity]``
 :class:`~railcorr.surface.IrregularitySpec` · ``[wear]`` :class:`~railcorr.wear.WearParameters`
-· ``[run]`` :class:`~railcorr.interaction.settings.RunSettings`.
+· ``[run]`` :class:`~railcorr.sections.RunSettings`.
 
 A partial file is completed from the built-in defaults (``railcorr/data/defaults/*.toml``),
 section by section and key by key, and :attr:`Case.notes` says what was taken from them.
@@ -30,7 +30,7 @@ import tomli_w
 from railcorr import _validation as v
 from railcorr.contact.settings import ContactSettings
 from railcorr.errors import ConfigError
-from railcorr.interaction.settings import Rails, RunSettings, Vehicle
+from railcorr.sections import Rails, RunSettings, Vehicle
 from railcorr.surface import IrregularitySpec
 from railcorr.track import TrackParameters
 from railcorr.wear.archard import WearParameters

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railcorr.errors import ConfigError
-from railcorr.interaction.settings import Vehicle
+from railcorr.sections import Vehicle
 from railcorr.wheelset import BuiltWheelset, fe_mass_properties, modal_functions
 
 FloatArray = NDArray[np.float64]

@@ -1,6 +1,8 @@
-"""The sections of the coupled case that configure the time-domain interaction.
+"""The case's own sections: the vehicle, the rails' contact conditions, and the run.
 
-``[vehicle]`` (:class:`Vehicle`), ``[rails]`` (:class:`Rails`) and ``[run]`` (:class:`RunSettings`);
+``[vehicle]`` (:class:`Vehicle`), ``[rails]`` (:class:`Rails`) and ``[run]`` (:class:`RunSettings`)
+belong to no single model: they live beside the case (:mod:`railcorr.case`), below every engine
+(interaction, growth, sweep, screening), which import them from here;
 defaults in ``railcorr/data/defaults/{vehicle,rails,run}.toml``. Rail 0 is the low (inner) rail,
 rail 1 the high (outer) rail of the paper's curve (Figure 7); per-rail keys are lists
 ``[rail 0, rail 1]``.
