@@ -174,13 +174,15 @@ def memory_budget(field: str, estimated_bytes: float, what: str, *, fraction: fl
         )
 
 
-def time_budget(field: str, estimated_s: float, what: str, *, limit_s: float) -> None:
+def time_budget(
+    field: str, estimated_s: float, what: str, *, limit_s: float, advice: str = "reduce it"
+) -> None:
     """Refuse work whose estimated run time exceeds ``limit_s`` (a typo rather than a study)."""
     if not math.isfinite(estimated_s) or estimated_s > limit_s:
         raise ConfigError(
             field,
             f"{what} would take about {estimated_s:.3g} s on this machine (limit {limit_s:.3g} s); "
-            "reduce it",
+            f"{advice}",
         )
 
 

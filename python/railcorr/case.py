@@ -113,6 +113,11 @@ class Case:
                 f"keys completed from the built-in defaults: {', '.join(partial)} "
                 "(the resolved case is echoed in every output)"
             )
+        run, l_e = values["run"], values["contact"].element_size_m
+        if run.step_m == l_e:
+            # the element side given explicitly (as every echo writes it) is the default: one
+            # case, one representation, so that a case read back from its echo equals it
+            values["run"] = dataclasses.replace(run, step_m=None)
         wm, cm = values["wheelset"].material, values["contact"].material
         if (wm.youngs_modulus_Pa, wm.poisson_ratio) != (cm.youngs_modulus_Pa, cm.poisson_ratio):
             notes.append(
@@ -183,11 +188,22 @@ class Case:
                 f"must divide the track length {L:g} m into whole steps (cyclic track), "
                 f"got {step!r}",
             )
+        # named by what drives it furthest beyond the default case (36 m, 36 m, 1 mm)
+        field, advice = max(
+            (self.run.run_in_m / 36.0, "run.run_in_m", "shorten it"),
+            (L / 36.0, "track.n_bays", "use fewer bays"),
+            (
+                1e-3 / step,
+                "run.step_m" if self.run.step_m else "contact.element_size_m",
+                "enlarge it",
+            ),
+        )[1:]
         v.time_budget(
-            "run.run_in_m",
+            field,
             (self.run.run_in_m + L) / step * 1e-3,
             f"a passage of {(self.run.run_in_m + L) / step:.3g} steps",
             limit_s=30 * 86400.0,
+            advice=advice,
         )
 
     # ------------------------------------------------------------------ writing
@@ -201,7 +217,9 @@ class Case:
             "rails": self.rails.to_dict(),
             "irregularity": self.irregularity.to_dict(),
             "wear": self.wear.to_dict(),
-            "run": self.run.to_dict(),
+            # the step explicitly, also where it is the element side by default: the echo
+            # says what the run did without the reader knowing the rule
+            "run": {**self.run.to_dict(), "step_m": self.step_m},
         }
 
     def to_toml(self) -> str:

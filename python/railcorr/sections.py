@@ -26,6 +26,8 @@ _DRUN = section_defaults("run")
 WHEELSETS = ("flexible", "rigid")
 #: Fastest vehicle accepted, km/h: far above any railway, far below a typo's 1e6.
 MAX_SPEED_KMH = 1000.0
+#: Most simulated passages of one run (``[run] passages``, ``--passages``).
+MAX_PASSAGES = 10**6
 
 
 def _set(obj: Any, name: str, value: Any) -> None:
@@ -158,7 +160,11 @@ class RunSettings(Section):
         _set(self, "run_in_m", v.non_negative(f"{s}.run_in_m", self.run_in_m))
         if self.step_m is not None:
             _set(self, "step_m", v.positive(f"{s}.step_m", self.step_m))
-        _set(self, "passages", v.integer(f"{s}.passages", self.passages, minimum=1, maximum=10**6))
+        _set(
+            self,
+            "passages",
+            v.integer(f"{s}.passages", self.passages, minimum=1, maximum=MAX_PASSAGES),
+        )
         _set(
             self,
             "passages_per_update",
