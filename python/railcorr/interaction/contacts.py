@@ -40,6 +40,8 @@ class ContactOutcome:
 
     ``wear_m``: Archard's wear depth of the step (eq 18) at the model's own points (Kalker: the
     inner lattice nodes; FASTSIM: the grid elements), or None when not asked for.
+    ``pressure_centroid_m``: x of the normal force's centre relative to the contact centre (the
+    patch's shift over a corrugated surface), from the Python loop only (None from the compiled).
     """
 
     normal_force_N: float
@@ -49,6 +51,12 @@ class ContactOutcome:
     approach_m: float
     area_m2: float
     wear_m: FloatArray | None
+    pressure_centroid_m: float | None = None
+
+
+def _centroid(p: FloatArray, x: FloatArray) -> float:
+    total = float(np.sum(p))
+    return float(np.dot(p, x)) / total if total > 0.0 else 0.0
 
 
 class SurfaceSampler:
@@ -182,6 +190,7 @@ class KalkerWheel:
             approach_m=nr.approach_m,
             area_m2=nr.node_contact_area_m2,
             wear_m=wear,
+            pressure_centroid_m=_centroid(nr.pressure_Pa, self.mesh.x),
         )
 
 
@@ -265,4 +274,5 @@ class HertzFastsimWheel:
             approach_m=hz.approach_m - z_c,
             area_m2=hz.area_m2,
             wear_m=wear,
+            pressure_centroid_m=0.0,  # Hertz's ellipse sits at the contact centre
         )
