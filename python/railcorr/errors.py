@@ -37,3 +37,31 @@ class ConvergenceError(RailcorrError, RuntimeError):
             f"{solver} did not converge: {iterations} iterations, residual {residual:.3e} "
             f"(tolerance {tolerance:.3e})"
         )
+
+
+class OutputError(RailcorrError, OSError):
+    """A result, checkpoint or figure could not be written: the disk is full, the folder is
+    read-only or not ours. Raised by the atomic writers (:func:`railcorr._io.write_atomic`,
+    :func:`railcorr.interaction.results.write_netcdf_atomic`), which never touch the file they
+    replace before the new one is complete: the previous version (e.g. a run's last checkpoint)
+    is intact.
+
+    Attributes
+    ----------
+    path:
+        The file that was being written.
+    errno:
+        The operating system's error number (``errno.ENOSPC``, ``EROFS``, ``EACCES`` …).
+    reason:
+        The condition in words, e.g. ``"no space left on the device (ENOSPC)"``.
+    """
+
+    def __init__(self, path: str, errno: int, reason: str, advice: str = "") -> None:
+        self.path = path
+        self.reason = reason
+        text = f"cannot write {path}: {reason}" + (f"; {advice}" if advice else "")
+        OSError.__init__(self, errno, text)
+        self.filename = path
+
+    def __str__(self) -> str:
+        return str(self.strerror)

@@ -31,11 +31,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from railcorr import _validation as v
 from railcorr._io import versions, write_atomic
+from railcorr._lock import holds_output_lock
 from railcorr.case import Case
 from railcorr.errors import ConfigError
 from railcorr.interaction import Passage, PassageResult, initial_surfaces
 from railcorr.interaction.results import open_dataset, write_netcdf_atomic
+from railcorr.sections import MAX_PASSAGES
 from railcorr.spectra import BandGrid, fractional_octave_bands
 from railcorr.surface import RailSurface
 
@@ -193,6 +196,7 @@ def _centre(surface_like: FloatArray, y_m: FloatArray) -> FloatArray:
     return np.asarray(surface_like[:, j, :])
 
 
+@holds_output_lock  # one run per output: a second one is refused, not interleaved
 def run_growth(
     case: Case,
     out: str | Path,
@@ -207,9 +211,9 @@ def run_growth(
     """Simulated passages on the worn rails; writes ``out`` (RUN.nc) at the end and a
     checkpoint after every passage (see the module docstring). ``on_passage(n, total, result)``
     is called after each passage (progress reports)."""
-    n_total = case.run.passages if passages is None else int(passages)
-    if n_total < 1:
-        raise ConfigError("--passages", f"must be >= 1, got {n_total}")
+    n_total = case.run.passages
+    if passages is not None:  # the run's own key caps it: refused by the name it was given
+        n_total = v.integer("--passages", passages, minimum=1, maximum=MAX_PASSAGES)
     # the outputs echo the passages actually run
     case = replace(case, run=replace(case.run, passages=n_total))
     ckpt = checkpoint_path(out)

@@ -73,22 +73,34 @@ def open_dataset(path: str | Path, required: tuple[str, ...]) -> xr.Dataset:
 
 def write_netcdf_atomic(ds: xr.Dataset, path: str | Path) -> Path:
     """Write ``ds`` to ``path`` (h5netcdf) through a temporary file and a rename; the large
-    surface fields are stored compressed (zlib)."""
+    surface fields are stored compressed (zlib). A write that fails for want of space or
+    permission is a :class:`~railcorr.errors.OutputError` naming the file and the condition,
+    the previous file left as it was."""
+    from railcorr._io import output_error, pause_for_test
+
     p = Path(path)
     encoding = {
         name: {"zlib": True, "complevel": 4} for name, var in ds.data_vars.items() if var.ndim >= 3
     }
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
-    os.close(fd)
+    tmp: str | None = None
     try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+        os.close(fd)
         ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
         fsync_path(tmp)
+        pause_for_test(p, "complete")
         publish_mode(tmp)
         os.replace(tmp, p)
+        tmp = None
         fsync_path(p.parent)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        pause_for_test(p, "published")
+    except BaseException as exc:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        named = output_error(p, exc)
+        if named is not None and named is not exc:
+            raise named from exc
         raise
     return p
 
