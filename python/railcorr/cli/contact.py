@@ -11,6 +11,7 @@ import json
 import sys
 from typing import Any
 
+from railcorr import _resources
 from railcorr import _validation as v
 from railcorr.contact.case import complete_case, default_case_path, parse_case, run_case
 from railcorr.results import jsonable
@@ -88,6 +89,7 @@ def _run(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"railcorr: note: {note}", file=sys.stderr)
     case = parse_case(completed)
+    _resources.check(_resources.contact_case_estimate(case))
     result = run_case(case, completed)
     if args.plot:
         from railcorr.contact.plot import save_contact_plot

@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from railcorr import _resources
 from railcorr.case import Case
 from railcorr.cli.growth import print_growth, report_passage
 from railcorr.cli.passage import print_notes, progress_wanted
@@ -49,6 +50,7 @@ def _run(args: argparse.Namespace) -> int:
         f"railcorr demo: the paper's B-F case ({demo_case_path().name}) -> {out}/", file=sys.stderr
     )
     print_notes(case)
+    _resources.check(_resources.case_estimate(case, command="railcorr demo"))
     progress = progress_wanted(args)
     run_file = out / "run.nc"
     result = run_growth(

@@ -15,9 +15,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from railcorr import _resources
+from railcorr import _validation as v
 from railcorr.case import Case
+from railcorr.cli import _args
 from railcorr.cli.passage import lap_note, output_file, print_notes, progress_wanted
 from railcorr.results import jsonable
+from railcorr.sections import MAX_PASSAGES
 
 
 def register(sub: Any) -> None:
@@ -32,7 +36,9 @@ def register(sub: Any) -> None:
     )
     p.add_argument("case", nargs="?", metavar="CASE.toml", help="case file (default: built-in)")
     p.add_argument("--out", required=True, metavar="RUN.nc", help="the run file to write")
-    p.add_argument("--passages", type=int, help="simulated passages (default: [run] passages)")
+    p.add_argument(
+        "--passages", type=_args.integer, help="simulated passages (default: [run] passages)"
+    )
     p.add_argument("--resume", action="store_true", help="continue from the run's checkpoint")
     p.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
@@ -81,6 +87,10 @@ def _run(args: argparse.Namespace) -> int:
     output_file("--out", args.out)
     case = Case.from_toml(args.case)
     print_notes(case)
+    if args.passages is not None:
+        v.integer("--passages", args.passages, minimum=1, maximum=MAX_PASSAGES)
+    passages = case.run.passages if args.passages is None else args.passages
+    _resources.check(_resources.case_estimate(case, command="railcorr run", passages=passages))
     if args.resume and not checkpoint_path(args.out).exists() and not Path(args.out).exists():
         # killed before its first checkpoint: a run resumes from its start
         print("railcorr: note: no checkpoint to resume from; the run starts", file=sys.stderr)

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from railcorr import _resources
 from railcorr.case import Case
 from railcorr.errors import ConfigError
 from railcorr.results import jsonable
@@ -91,6 +92,7 @@ def _run(args: argparse.Namespace) -> int:
     output_file("--plot", args.plot)
     case = Case.from_toml(args.case)
     print_notes(case)
+    _resources.check(_resources.case_estimate(case, command="railcorr passage"))
     result = run_passage(case, progress=progress_wanted(args))
     lap_note(case, result)
     result.save(args.out)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from railcorr import _resources
 from railcorr.results import jsonable
 
 
@@ -27,6 +28,12 @@ def register(sub: Any) -> None:
 def _run(args: argparse.Namespace) -> int:
     from railcorr.report import write_report
 
+    # the run file is read whole and decompressed (zlib on the surface histories, ~3x)
+    _resources.check(
+        _resources.file_estimate(
+            args.run, per_byte=8.0, what="the run file", key=args.run, command="railcorr report"
+        )
+    )
     summary = write_report(args.run, args.out)
     if args.json:
         sys.stdout.write(json.dumps(jsonable(summary), allow_nan=False) + "\n")

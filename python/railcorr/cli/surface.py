@@ -24,7 +24,10 @@ from typing import Any
 
 import numpy as np
 
+from railcorr import _resources
+from railcorr import _validation as v
 from railcorr._io import provenance
+from railcorr.cli import _args
 from railcorr.errors import ConfigError
 
 
@@ -43,29 +46,31 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--offset-dB",
         dest="offset_dB",
-        type=float,
+        type=_args.number,
         default=0.0,
         help="level offset added to every band [dB] (default 0)",
     )
     p.add_argument(
         "--length-m",
         dest="length_m",
-        type=float,
+        type=_args.number,
         default=36.0,
         help="cyclic track length [m] (default 36)",
     )
     p.add_argument(
         "--spacing-m",
         dest="spacing_m",
-        type=float,
+        type=_args.number,
         default=0.001,
         help="node spacing [m]; must divide the length (default 0.001)",
     )
-    p.add_argument("--seed", type=int, default=1, help="random seed of the phases (default 1)")
+    p.add_argument(
+        "--seed", type=_args.integer, default=1, help="random seed of the phases (default 1)"
+    )
     p.add_argument(
         "--n-per-band",
         dest="n_per_band",
-        type=int,
+        type=_args.integer,
         default=100,
         help="sinusoids per band N (default 100, as the paper)",
     )
@@ -82,7 +87,7 @@ def register(sub: Any) -> None:
     s.add_argument("file", help="CSV file with columns x_m,z_m (uniform spacing)")
     s.add_argument(
         "--fraction",
-        type=int,
+        type=_args.integer,
         choices=(3, 24),
         default=3,
         help="bands per octave: 3 or 24 (default 3)",
@@ -90,14 +95,14 @@ def register(sub: Any) -> None:
     s.add_argument(
         "--record-m",
         dest="record_m",
-        type=float,
+        type=_args.number,
         default=None,
         help="record length analysed from the start [m] (default: whole profile)",
     )
     s.add_argument(
         "--speed-kmh",
         dest="speed_kmh",
-        type=float,
+        type=_args.number,
         default=None,
         help="vehicle speed [km/h]: adds band centre frequencies f = V/lambda",
     )
@@ -111,6 +116,14 @@ def _roughness(args: argparse.Namespace) -> int:
     from railcorr.surface import broadband_roughness, spectrum_by_name, write_profile_csv
 
     spec = spectrum_by_name(args.spectrum)
+    _resources.check(
+        _resources.roughness_estimate(
+            v.positive("--length-m", args.length_m),
+            v.positive("--spacing-m", args.spacing_m),
+            v.integer("--n-per-band", args.n_per_band, minimum=1),
+            command="railcorr roughness",
+        )
+    )
     r = broadband_roughness(
         args.length_m,
         args.spacing_m,
@@ -190,6 +203,12 @@ def _spectrum(args: argparse.Namespace) -> int:
     from railcorr.spectra import SpectralResolutionWarning, amplitude_spectrum, band_spectrum
     from railcorr.surface import read_profile_csv
 
+    # a CSV row of ~30 characters becomes a parsed row (~200 B) and two floats, then spectra
+    _resources.check(
+        _resources.file_estimate(
+            args.file, per_byte=10.0, what="the profile", key=args.file, command="railcorr spectrum"
+        )
+    )
     x, z = read_profile_csv(args.file)
     dx = float((x[-1] - x[0]) / (x.size - 1))
     speed = None

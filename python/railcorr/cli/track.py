@@ -19,7 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from railcorr import _resources
 from railcorr._io import provenance, write_atomic
+from railcorr.cli import _args
 from railcorr.errors import ConfigError
 
 
@@ -47,10 +49,10 @@ def register(sub: Any) -> None:
         default="symmetric",
         help="equal in-phase forces on both rails (default) or one rail loaded",
     )
-    rec.add_argument("--fmin-Hz", dest="fmin_Hz", type=float, default=20.0)
-    rec.add_argument("--fmax-Hz", dest="fmax_Hz", type=float, default=3000.0)
+    rec.add_argument("--fmin-Hz", dest="fmin_Hz", type=_args.number, default=20.0)
+    rec.add_argument("--fmax-Hz", dest="fmax_Hz", type=_args.number, default=3000.0)
     rec.add_argument(
-        "--points", type=int, default=400, help="log-spaced frequencies from fmin to fmax"
+        "--points", type=_args.integer, default=400, help="log-spaced frequencies from fmin to fmax"
     )
     rec.add_argument("--json", action="store_true", help="one JSON object on stdout")
     rec.add_argument("--csv", metavar="FILE", help="write f_Hz and re/im per x (m/N)")
@@ -93,6 +95,12 @@ def _receptance(args: argparse.Namespace) -> int:
     for lab, x in zip(labels, xs, strict=True):
         if not (0.0 <= x < params.length_m):  # False for NaN too
             raise ConfigError("--x", f"must be in [0, {params.length_m:g}) m, got {lab!r}")
+    # before the frequencies exist: --points 10**12 is refused, not allocated
+    _resources.check(
+        _resources.track_estimate(
+            params, points=args.points, positions=len(xs), command="railcorr track receptance"
+        )
+    )
     f = _frequencies(args)
     track = CyclicTrack(params)
     H = track.point_receptance(f, xs, load=args.load)

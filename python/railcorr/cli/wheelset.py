@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from railcorr import _resources
 from railcorr import _validation as v
 from railcorr._io import provenance
 from railcorr.errors import ConfigError
@@ -112,10 +113,12 @@ def _range(text: str | None, field: str) -> tuple[float, float] | None:
     return lo, hi
 
 
-def _build(path: str | None) -> Any:
+def _build(path: str | None, command: str, speeds: int = 0) -> Any:
     from railcorr.wheelset import build_wheelset, load_config
 
-    return build_wheelset(load_config(path))
+    cfg = load_config(path)
+    _resources.check(_resources.wheelset_estimate(cfg, speeds=speeds, command=command))
+    return build_wheelset(cfg)
 
 
 def _inputs(args: argparse.Namespace, b: Any, **extra: Any) -> dict[str, Any]:
@@ -127,7 +130,7 @@ def _modes(args: argparse.Namespace) -> int:
     from railcorr import plotting
     from railcorr.wheelset import list_modes
 
-    b = _build(args.config)
+    b = _build(args.config, "railcorr wheelset modes")
     listing = list_modes(b)
     out = {**listing.to_dict(), "provenance": provenance(_inputs(args, b))}
     if args.plot:
@@ -165,7 +168,7 @@ def _campbell(args: argparse.Namespace) -> int:
         ) from None
     for lam in lams:
         v.positive("--wavelengths-mm", lam)
-    b = _build(args.config)
+    b = _build(args.config, "railcorr wheelset campbell", speeds.size)
     cb = campbell(b.model, speeds)
     lo, hi = fr if fr else (1.0, math.inf)
     cr = cb.crossings(lo, hi)
