@@ -176,28 +176,42 @@ def reference10(tmp_path_factory: pytest.TempPathFactory) -> Reference:
 def _kill_and_resume(
     tmp: Path, reference: Reference, schedule: list[Any], *more: str
 ) -> dict[str, Any]:
-    """Kill one run at each moment of ``schedule`` — a number u in [0, 1): at u × the first
-    part of a process's life (its start-up and one and a half passages: start-up, the models'
-    build, a passage, a checkpoint's write, the next passage), or a (file, stage) write
-    window — resuming after each kill; then finish it and compare."""
+    """Kill one run at each moment of ``schedule``, resuming after each kill, then finish it
+    and compare. A moment is a number u in [0, 1): at u × the process's start-up (imports,
+    the models' build, the checkpoint's load); ("run", u): u × one and a half passages after
+    the process's first passage is done (the next passage, its checkpoint's write, the one
+    after); or a (file, stage) write window."""
     ref = reference.path
-    window = reference.startup_s + 1.5 * reference.passage_s
     case = _write_case(tmp)
     out = tmp / "run.nc"
-    counts: dict[str, Any] = {"kills": 0, "stale_lock_notes": 0, "in_writes": 0, "moments_s": []}
+    counts: dict[str, Any] = {
+        "kills": 0,
+        "stale_lock_notes": 0,
+        "in_writes": 0,
+        "in_passages": 0,
+        "moments_s": [],
+    }
     for moment in schedule:
         env = _env()
-        if isinstance(moment, tuple):
+        in_run = isinstance(moment, tuple) and moment[0] == "run"
+        if isinstance(moment, tuple) and not in_run:
             name, stage = moment
             env.update(RAILCORR_TEST_PAUSE_WRITE=f"{name}@{stage}", RAILCORR_TEST_PAUSE_S="120")
         proc = Proc(_argv(case, out, "--resume", "--no-progress", *more), env)
-        if isinstance(moment, tuple):
+        if in_run:
+            assert proc.wait_for(" done in "), proc.err
+            wait = float(moment[1]) * 1.5 * reference.passage_s
+            counts["moments_s"].append(f"passage done + {wait:.3f}")
+            counts["in_passages"] += 1
+            time.sleep(wait)
+        elif isinstance(moment, tuple):
             if not proc.wait_for("railcorr-test: paused writing"):
                 raise AssertionError(f"never paused in {moment}: {proc.err}")
             counts["in_writes"] += 1
         else:
-            counts["moments_s"].append(round(moment * window, 3))
-            time.sleep(moment * window)
+            wait = float(moment) * reference.startup_s
+            counts["moments_s"].append(f"start + {wait:.3f}")
+            time.sleep(wait)
         assert proc.p.poll() is None, f"the run ended before its kill at {moment}: {proc.err}"
         proc.kill()
         counts["kills"] += 1
@@ -227,9 +241,9 @@ def test_a_run_killed_at_a_random_moment_and_in_a_checkpoint_write_resumes_to_th
     tmp_path: Path, reference: Reference
 ) -> None:
     counts = _kill_and_resume(
-        tmp_path, reference, [*_moments(1, 0), ("run.nc.checkpoint.npz", "partial")]
+        tmp_path, reference, [("run", _moments(1, 0)[0]), ("run.nc.checkpoint.npz", "partial")]
     )
-    assert counts["kills"] == 2 and counts["in_writes"] == 1
+    assert counts["kills"] == 2 and counts["in_writes"] == 1 and counts["in_passages"] == 1
     # a kill inside a write holds the lock: the next process takes it over (a random moment
     # may fall before the lock is taken)
     assert counts["stale_lock_notes"] >= counts["in_writes"]
@@ -239,25 +253,25 @@ def test_a_run_killed_at_a_random_moment_and_in_a_checkpoint_write_resumes_to_th
 def test_a_run_killed_at_ten_random_moments_resumes_to_the_same_bits(
     tmp_path: Path, reference10: Reference
 ) -> None:
-    """Ten kills of one run: six at random moments of a process's life (seeded), four inside
-    the writes — half-way through a checkpoint, a complete checkpoint before its rename, a
-    complete run file before its rename, and a published run file before the checkpoint is
-    removed — in an order the run lives through."""
+    """Ten kills of one run: two at random moments of a process's start-up and four in its
+    passages (seeded), four inside the writes — half-way through a checkpoint, a complete
+    checkpoint before its rename, a complete run file before its rename, and a published run
+    file before the checkpoint is removed — in an order the run lives through."""
     u = _moments(6, 1)
     schedule: list[Any] = [
         u[0],
         ("run.nc.checkpoint.npz", "partial"),
-        u[1],
-        u[2],
+        ("run", u[1]),
+        ("run", u[2]),
         ("run.nc.checkpoint.npz", "complete"),
         u[3],
-        u[4],
-        u[5],
+        ("run", u[4]),
+        ("run", u[5]),
         ("run.nc", "complete"),
         ("run.nc", "published"),
     ]
     counts = _kill_and_resume(tmp_path, reference10, schedule, *TEN)
-    assert counts["kills"] == 10 and counts["in_writes"] == 4
+    assert counts["kills"] == 10 and counts["in_writes"] == 4 and counts["in_passages"] == 4
     assert counts["stale_lock_notes"] >= counts["in_writes"]
     print("\nkills:", json.dumps({**counts, "reference": str(reference10)}))
 
