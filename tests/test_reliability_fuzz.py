@@ -262,3 +262,23 @@ def test_the_base_case_is_valid_and_the_schema_covers_every_section() -> None:
     Case.from_dict(tomllib.loads(tomli_w.dumps(BASE)))
     assert {k.split(".")[0] for k in KEYS} == set(SECTIONS)
     assert len(KEYS) > 80
+
+
+@pytest.mark.parametrize(
+    ("doc", "field"),
+    [
+        # found by the fuzzer: a/b = 5e6 reached Kalker's table as "ratio_ab"
+        ({"contact": {"curvature_radius_y_m": 3e-13}}, "contact.curvature_radius_y_m"),
+        # a contact metres wide reached the kernel's node cap as "element_size_m"
+        ({"contact": {"curvature_radius_y_m": 1e6}}, "contact.curvature_radius_y_m"),
+        ({"vehicle": {"axle_load_N": 2e14}}, "vehicle.axle_load_N"),
+        ({"contact": {"youngs_modulus_Pa": 1e3}}, "contact.youngs_modulus_Pa"),
+    ],
+)
+def test_a_contact_beyond_the_models_is_named_by_its_key(doc: dict[str, Any], field: str) -> None:
+    from railcorr.case import Case
+    from railcorr.errors import ConfigError
+
+    with pytest.raises(ConfigError) as exc:
+        Case.from_dict(doc)
+    assert exc.value.field == field, str(exc.value)

@@ -363,7 +363,11 @@ def case_estimate(case: Case, *, command: str, passages: int = 1) -> Estimate:
     step = case.step_m
     steps = (case.run.run_in_m + L) / step
     if contact.model == "kalker":
-        area = PotentialArea.from_hertz(contact.element_size_m, hz, margin=contact.margin)
+        try:
+            area = PotentialArea.from_hertz(contact.element_size_m, hz, margin=contact.margin)
+        except ConfigError as exc:  # the kernel's node cap, by the case's own name
+            text = str(exc).removeprefix(f"{exc.field}: ")
+            raise ConfigError(f"contact.{exc.field}", text) from None
         need, contact_s = kalker_need(
             area,
             stepper=True,

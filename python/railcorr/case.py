@@ -28,6 +28,7 @@ from typing import Any
 import tomli_w
 
 from railcorr import _validation as v
+from railcorr._defaults import section_defaults
 from railcorr.contact.settings import ContactSettings
 from railcorr.errors import ConfigError
 from railcorr.sections import Rails, RunSettings, Vehicle
@@ -35,6 +36,10 @@ from railcorr.surface import IrregularitySpec
 from railcorr.track import TrackParameters
 from railcorr.wear.archard import WearParameters
 from railcorr.wheelset import WheelsetConfig
+
+#: The default case's contact and load: the keys a contact beyond the models is named by.
+_DEFAULT_CONTACT = {**section_defaults("contact"), **section_defaults("material")}
+_DEFAULT_AXLE_LOAD_N = float(section_defaults("vehicle")["axle_load_N"])
 
 #: The sections of a case file, in the order of the data flow.
 SECTIONS = ("vehicle", "wheelset", "track", "contact", "rails", "irregularity", "wear", "run")
@@ -174,6 +179,7 @@ class Case:
                 "straight rail the contact's radius along x is the wheel's rolling radius; give "
                 "both the same value",
             )
+        self._check_hertz()
         if self.rails.nodes_per_element > 4:
             raise ConfigError(
                 "rails.nodes_per_element",
@@ -205,6 +211,48 @@ class Case:
             limit_s=30 * 86400.0,
             advice=advice,
         )
+
+    def _check_hertz(self) -> None:
+        """The static contact of the wheel load within what the contact models hold: the
+        ellipse's a/b in Kalker's table (0.1 to 10; wheel-rail contacts lie within 0.2 to 5)
+        and semi-axes small against their radii (Hertz's half-space, a/R <= 0.1). Named by
+        the key that drives it furthest from the default case."""
+        from railcorr.contact.kernel import hertz_for
+
+        c = self.contact
+        g = c.geometry
+        load = 0.5 * self.vehicle.axle_load_N
+        hz = hertz_for(g, c.material, normal_force_N=load)
+        d = _DEFAULT_CONTACT
+        radii = (
+            ("contact.curvature_radius_x_m", g.curvature_radius_x_m, d["curvature_radius_x_m"]),
+            ("contact.curvature_radius_y_m", g.curvature_radius_y_m, d["curvature_radius_y_m"]),
+        )
+        ratio = hz.semi_axis_x_m / hz.semi_axis_y_m
+        if not 0.1 <= ratio <= 10.0:
+            key, value, _ = max(radii, key=lambda r: abs(math.log(r[1] / r[2])))
+            raise ConfigError(
+                key,
+                f"{value!r} m gives a contact ellipse of a/b = {ratio:.3g} "
+                f"(curvature radii {g.curvature_radius_x_m:g} m along x, "
+                f"{g.curvature_radius_y_m:g} m across); the contact models hold 0.1 <= a/b <= 10",
+            )
+        reach = max(
+            hz.semi_axis_x_m / g.curvature_radius_x_m, hz.semi_axis_y_m / g.curvature_radius_y_m
+        )
+        if reach > 0.1:
+            drivers = (
+                *radii,
+                ("vehicle.axle_load_N", self.vehicle.axle_load_N, _DEFAULT_AXLE_LOAD_N),
+                ("contact.youngs_modulus_Pa", c.material.youngs_modulus_Pa, d["youngs_modulus_Pa"]),
+            )
+            key, value, _ = max(drivers, key=lambda r: abs(math.log(r[1] / r[2])))
+            raise ConfigError(
+                key,
+                f"{value!r} gives a static contact of semi-axes {hz.semi_axis_x_m:.3g} m x "
+                f"{hz.semi_axis_y_m:.3g} m, {reach:.3g} of its curvature radius: beyond Hertz's "
+                "half-space (at most 0.1)",
+            )
 
     # ------------------------------------------------------------------ writing
     def to_dict(self) -> dict[str, Any]:
