@@ -205,7 +205,7 @@ def _estimate_and_peak(tmp: Path, text: str, cmd: str, *more: str) -> tuple[floa
 
 
 def test_the_estimate_covers_the_peak_memory_of_a_passage(tmp_path: Path) -> None:
-    """A 6 m passage (measured 186-190 MiB peak; estimated 205 MiB)."""
+    """A 6 m passage (measured 186-200 MiB peak; estimated 234 MiB)."""
     est, peak = _estimate_and_peak(tmp_path, SMALL, "passage")
     assert peak <= est <= 2.0 * peak, (est / 2**20, peak / 2**20)
 

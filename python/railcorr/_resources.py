@@ -40,8 +40,8 @@ if TYPE_CHECKING:
 
 #: What the interpreter with numpy, scipy, xarray/h5netcdf and the compiled core holds before
 #: any model, and the small arrays of the models (measured: 150-160 MiB after the imports,
-#: 186 MiB at the peak of a 6 m passage; docs/reliability.md).
-BASE_BYTES = 200e6
+#: 186-200 MiB at the peak of a 6 m passage, varying from run to run; docs/reliability.md).
+BASE_BYTES = 230e6
 #: Copies of the two rail surfaces alive at the peak of a growth run: the initial surfaces and
 #: their stack, the state's current heights, the passage's surfaces, the wear accumulators and
 #: their stack, the passage result's surface and wear stacks, the checkpoint's archive in
