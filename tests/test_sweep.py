@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -249,6 +250,45 @@ def test_resume_after_the_cli_is_killed_runs_only_what_was_missing(tmp_path: Pat
     assert not list((tmp_path / "S.points").glob("*.checkpoint.npz"))
 
 
+def _self_signed(tmp_path: Path) -> tuple[dict[str, str], Any]:
+    """A self-signed certificate for 127.0.0.1 (its own CA), by ``cryptography`` through Dask's
+    ``Security.temporary`` where it is installed, else by the ``openssl`` command; the PEM files
+    and the cluster's ``Security``."""
+    from distributed.security import Security
+
+    pem = {name: str(tmp_path / name) for name in ("ca.pem", "cert.pem", "key.pem")}
+    try:
+        import cryptography  # noqa: F401
+    except ImportError:
+        if shutil.which("openssl") is None:
+            pytest.skip("neither cryptography nor openssl to make a test certificate")
+        subprocess.run(
+            [
+                *("openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1"),
+                *("-keyout", pem["key.pem"], "-out", pem["cert.pem"], "-subj", "/CN=127.0.0.1"),
+                *("-addext", "subjectAltName=IP:127.0.0.1"),
+            ],
+            check=True,
+            capture_output=True,
+        )
+        shutil.copy(pem["cert.pem"], pem["ca.pem"])
+        files = {"cert": pem["cert.pem"], "key": pem["key.pem"]}
+        roles = ("scheduler", "worker", "client")
+        return pem, Security(
+            tls_ca_file=pem["ca.pem"],
+            require_encryption=True,
+            **{f"tls_{r}_{k}": v for r in roles for k, v in files.items()},
+        )
+    sec = Security.temporary()
+    for name, text in (
+        ("ca.pem", sec.tls_ca_file),
+        ("cert.pem", sec.tls_client_cert),
+        ("key.pem", sec.tls_client_key),
+    ):
+        Path(pem[name]).write_text(str(text))
+    return pem, sec
+
+
 def test_the_cli_on_a_dask_cluster_over_tls_gives_the_same_arrays(
     tmp_path: Path, serial: SweepResult
 ) -> None:
@@ -257,18 +297,7 @@ def test_the_cli_on_a_dask_cluster_over_tls_gives_the_same_arrays(
     the CLI as a process with ``--scheduler tls://...`` and the certificate files; exit status 3
     for the sweep with failed points; ``--json`` and ``--plot``."""
     distributed = pytest.importorskip("distributed")
-    from distributed.security import Security
-
-    pytest.importorskip("cryptography")
-    sec = Security.temporary()
-    pem = {}
-    for name, text in (
-        ("ca.pem", sec.tls_ca_file),
-        ("cert.pem", sec.tls_client_cert),
-        ("key.pem", sec.tls_client_key),
-    ):
-        (tmp_path / name).write_text(str(text))
-        pem[name] = str(tmp_path / name)
+    pem, sec = _self_signed(tmp_path)
     doc = {k: dict(v) for k, v in SMALL.items()}
     (tmp_path / "case.toml").write_text(tomli_w.dumps(doc))
     with distributed.LocalCluster(
