@@ -1,7 +1,8 @@
 """Benchmark of the sweep (docs/sweep.md): parallel speed-up on local workers, and a growth map.
 
 Run with ``.venv/bin/python benchmarks/sweep.py speedup [--points 4] [--workers 1,2]
-[--rounds 2]`` or ``.venv/bin/python benchmarks/sweep.py map [--speeds 25] [--short]``.
+[--rounds 2]`` or ``.venv/bin/python benchmarks/sweep.py map [--speeds 25] [--short]
+[--out SWEEP.nc]``.
 
 * ``speedup``: the same ``--points`` points (a 6 m track, FASTSIM, the rigid wheelset, two
   passages; speeds 100, 110, ...) with each worker count in turn, interleaved over ``--rounds``
@@ -67,7 +68,7 @@ def speedup(points: int, workers: list[int], rounds: int) -> None:
     )
 
 
-def growth_map(speeds: int, short: bool) -> None:
+def growth_map(speeds: int, short: bool, out: str | None) -> None:
     doc: dict[str, dict[str, object]] = {"irregularity": {"kind": "iso3095", "seed": 1}}
     if short:
         doc["track"] = {"n_bays": 10}
@@ -77,7 +78,8 @@ def growth_map(speeds: int, short: bool) -> None:
     grid = {"speed_kmh": [round(100.0 + step * i, 6) for i in range(speeds)]}
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        res = run_sweep(case, grid, Path(tmp) / "S.nc", process_pool(), progress=True)
+        path = Path(out) if out else Path(tmp) / "S.nc"
+        res = run_sweep(case, grid, path, process_pool(), progress=True)
         dt = time.perf_counter() - t0
     print(
         f"{speeds}-speed map ({'6 m track' if short else 'default case'}): {dt:.0f} s wall on "
@@ -96,12 +98,13 @@ def main() -> None:
     m = sub.add_parser("map")
     m.add_argument("--speeds", type=int, default=25)
     m.add_argument("--short", action="store_true")
+    m.add_argument("--out", help="keep the sweep file (and its points) here")
     args = ap.parse_args()
     print(_machine(), flush=True)
     if args.what == "speedup":
         speedup(args.points, [int(w) for w in args.workers.split(",")], args.rounds)
     else:
-        growth_map(args.speeds, args.short)
+        growth_map(args.speeds, args.short, args.out)
     print(_machine())
 
 

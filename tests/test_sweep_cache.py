@@ -139,3 +139,44 @@ def test_a_flexible_sweep_builds_its_wheelset_once(
     assert (res.status == "ok").all(), res.error
     assert calls == [] and path.stat().st_ino == inode
     assert {ln.kind for _, ln in res.lines} >= {"track", "sleeper passing"}
+
+
+def _save_many(path: str, n: int) -> None:
+    """A worker writing the cache file ``n`` times (the module's stored build)."""
+    root = Path(path)
+    cfg = WheelsetConfig.from_dict(COARSE)
+    built = wc.load_modes(wc.cache_path(cfg, root / "src"), cfg)
+    for _ in range(n):
+        wc.save_modes(built, wc.cache_path(cfg, root / "dst"))
+
+
+def test_concurrent_writers_and_readers_never_see_a_partial_file(
+    store: tuple[Path, BuiltWheelset], tmp_path: Path
+) -> None:
+    """Two processes rewrite the same cache file over and over while this one reads it: every
+    read is a whole, valid file (write to a unique temporary name, then rename) and no
+    temporary file is left behind."""
+    import multiprocessing
+    import shutil
+
+    root, built = store
+    cfg = WheelsetConfig.from_dict(COARSE)
+    src = wc.cache_path(cfg, tmp_path / "src")
+    src.parent.mkdir(parents=True)
+    shutil.copy(wc.cache_path(cfg, root), src)
+    dst = wc.cache_path(cfg, tmp_path / "dst")
+    wc.save_modes(built, dst)
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    procs = [ctx.Process(target=_save_many, args=(str(tmp_path), 8)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    reads = 0
+    while any(p.is_alive() for p in procs) or reads < 5:
+        _same_modes(wc.load_modes(dst, cfg), built)  # raises on a partial or foreign file
+        reads += 1
+    for p in procs:
+        p.join()
+        assert p.exitcode == 0
+    assert reads >= 5
+    assert sorted(f.name for f in dst.parent.iterdir()) == [dst.name]
