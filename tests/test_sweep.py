@@ -163,6 +163,12 @@ def test_a_lost_point_is_retried_once_then_recorded(tmp_path: Path) -> None:
     out = run_points(pts, tmp_path, ex, progress=False)
     assert [o.status for o in out] == ["ok", "ok"]
     assert out[0].attempts == 2 and ex.submitted.count("a") == 2
+    # the point's whole run is its RUN file; a resume reuses both points, computing nothing
+    run = out[0].load()
+    assert np.array_equal(run.growth_rate, out[0].growth_rate, equal_nan=True)
+    again = run_points(pts, tmp_path, _LosesOnce(""), resume=True, progress=False)
+    assert [(o.reused, o.attempts) for o in again] == [(True, 0), (True, 0)]
+    assert np.array_equal(again[1].growth_rate, out[1].growth_rate, equal_nan=True)
 
     class _AlwaysLost(_LosesOnce):
         def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> Future[Any]:
@@ -171,6 +177,8 @@ def test_a_lost_point_is_retried_once_then_recorded(tmp_path: Path) -> None:
 
     out = run_points(pts[:1], tmp_path / "again", _AlwaysLost("a"), progress=False)
     assert out[0].status == "failed" and "worker lost twice" in out[0].error
+    with pytest.raises(ConfigError, match="failed"):
+        out[0].load()
     assert (tmp_path / "again" / "a.error.json").exists()
 
 
