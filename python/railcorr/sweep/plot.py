@@ -22,6 +22,8 @@ _STYLE = {
     "sleeper passing": {"color": "0.25", "ls": (0, (1, 1.5)), "lw": 1.0},
 }
 LABEL_FONTSIZE = 6.5
+#: The colour range's end, as a percentile of |growth rate| over the map.
+CLIP_PERCENTILE = 98.0
 
 
 def _edges(centres: np.ndarray, *, log: bool) -> np.ndarray:
@@ -92,7 +94,8 @@ def draw_growth_map(ax: Any, result: SweepResult, rail: int, panel: int = 0) -> 
     values, :meth:`SweepResult.panels`) on ``ax``.
 
     Colours: the growth rate per passage (the seed mean with seeds) on a diverging map centred on
-    zero (white; red grows, blue decays); grey where there is no value (a failed point, a band
+    zero (white; red grows, blue decays), each side to the 98th percentile of its own values
+    (beyond: the end colours); grey where there is no value (a failed point, a band
     without initial content). Hatched: bands whose seed percentiles p05..p95 straddle zero (the
     sign is not settled by the ensemble). Lines: λ = V/f for the characteristic frequencies
     (Campbell crossings solid, with their crossing speed marked; the track's pinned–pinned and
@@ -110,17 +113,33 @@ def draw_growth_map(ax: Any, result: SweepResult, rail: int, panel: int = 0) -> 
     xe = _edges(speeds, log=False)
     xe[0] = max(xe[0], 0.0)  # a sparse grid's first cell stops at standstill
     ye = _edges(lam_mm, log=True)
-    vmax = float(np.nanmax(np.abs(g))) if np.isfinite(g).any() else 0.0
-    vmax = vmax if vmax > 0.0 else 1e-9
-    norm = TwoSlopeNorm(vmin=-vmax, vcenter=0.0, vmax=vmax)
+    # zero white, each side of it at the 98th percentile of its own values: the strong decay of
+    # the shortest wavelengths (the contact filter) would otherwise wash out the growing bands;
+    # values beyond take the end colours (the colour bar's arrows)
+    finite = g[np.isfinite(g)]
+    neg, pos = -finite[finite < 0.0], finite[finite > 0.0]
+    lo = float(np.percentile(neg, CLIP_PERCENTILE)) if neg.size else 0.0
+    hi = float(np.percentile(pos, CLIP_PERCENTILE)) if pos.size else 0.0
+    scale = max(lo, hi) if max(lo, hi) > 0.0 else 1e-9
+    lo, hi = max(lo, 1e-3 * scale), max(hi, 1e-3 * scale)  # a side with no values stays a side
+    norm = TwoSlopeNorm(vmin=-lo, vcenter=0.0, vmax=hi)
+    clipped = bool(finite.size) and bool(finite.max() > hi or finite.min() < -lo)
     ax.set_facecolor("0.82")
     mesh = ax.pcolormesh(
         xe, ye, np.ma.masked_invalid(g.T), cmap="RdBu_r", norm=norm, shading="flat"
     )
     cb = ax.get_figure().colorbar(
-        mesh, ax=ax, location="bottom", pad=0.02, fraction=0.05, aspect=40
+        mesh,
+        ax=ax,
+        location="bottom",
+        pad=0.02,
+        fraction=0.05,
+        aspect=40,
+        extend="both" if clipped else "neither",
     )
-    cb.set_label("growth rate γ per passage (eq 21)", fontsize=8)
+    cb.set_ticks([-lo, -0.5 * lo, 0.0, 0.5 * hi, hi])  # each side's own scale, read off
+    cb.ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:.2g}"))
+    cb.set_label("growth rate γ per passage (eq 21); each side of 0 to its own scale", fontsize=8)
     cb.ax.tick_params(labelsize=7)
     if p05 is not None and p95 is not None:
         straddle = (p05 < 0.0) & (p95 > 0.0)
