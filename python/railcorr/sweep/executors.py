@@ -61,7 +61,8 @@ def _context() -> multiprocessing.context.BaseContext:
     else ``spawn`` (a clean interpreter per worker)."""
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["railcorr.sweep.worker"])
+        # railcorr._one_thread first: one BLAS thread, set before the worker module loads numpy
+        ctx.set_forkserver_preload(["railcorr._one_thread", "railcorr.sweep.worker"])
         return ctx
     return multiprocessing.get_context("spawn")
 

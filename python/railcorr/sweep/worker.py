@@ -25,13 +25,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railcorr._io import write_atomic
+from railcorr._threads import THREAD_VARIABLES
 from railcorr.case import Case
 from railcorr.growth import checkpoint_path, run_growth
 from railcorr.interaction import Passage, PassageResult
 
 FloatArray = NDArray[np.float64]
-#: The thread-count variables of the numerical libraries a worker pins to one thread.
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def pin_one_thread() -> None:
