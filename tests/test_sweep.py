@@ -349,6 +349,10 @@ def test_the_cli_on_a_dask_cluster_over_tls_gives_the_same_arrays(
     assert best["speed_kmh"] == 100.0
     _same(SweepResult.load(tmp_path / "S.nc"), serial)
     assert (tmp_path / "map.png").stat().st_size > 10_000
+    # the workers (threads of this process, whose folder is not the CLI's) wrote the points
+    # beside the sweep file: the paths they are given are absolute
+    assert (tmp_path / "S.points" / "p0003.nc").exists()
+    assert not Path("S.points").exists()
 
 
 def test_a_tls_address_without_certificates_is_refused_by_flag(

@@ -247,7 +247,7 @@ def _prepare(
             GrowthState.load(ckpt, case)  # another case's checkpoint: refused now, by name
         error_file(run_file).unlink(missing_ok=True)
         running_marker(run_file).unlink(missing_ok=True)
-        base = None if case.base_dir is None else str(case.base_dir)
+        base = None if case.base_dir is None else str(Path(case.base_dir).resolve())
         tasks.append(PointTask(name, case.to_toml(), base, str(run_file)))
     return done, tasks
 
@@ -408,7 +408,9 @@ def run_points(
         its outcome.
     """
     _check_points(points)
-    out = Path(out_dir)
+    # absolute: a worker elsewhere (a Dask worker, started in another folder) writes the
+    # points where this process means them, not under its own working directory
+    out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     done, tasks = _prepare(points, out, resume)
     total = len(points)
