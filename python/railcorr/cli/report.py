@@ -19,7 +19,12 @@ def register(sub: Any) -> None:
         description="Report of a run file written by `railcorr run`.",
     )
     p.add_argument("run", metavar="RUN.nc", help="run file")
-    p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNGs and summary.md")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="folder for the figures (PNG + SVG) and summary.md",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=_run)
 
