@@ -36,7 +36,11 @@ def register(sub: Any) -> None:
     p.add_argument("case", nargs="?", metavar="CASE.toml", help="case file (default: built-in)")
     p.add_argument("--out", required=True, metavar="PASSAGE.nc", help="the passage file to write")
     p.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
-    p.add_argument("--plot", metavar="FILE.png", help="normal and creep forces along the lap")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="normal and creep forces: the lap, two sleeper bays, spectra (PNG + SVG beside)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_run)
 
@@ -95,12 +99,9 @@ def _run(args: argparse.Namespace) -> int:
     lap_note(case, result)
     result.save(args.out)
     if args.plot:
-        from railcorr.plotting import figure, save_png
+        from railcorr.plotting import save_figure
 
-        fig, ax = figure(2, 1, figsize=(8.0, 6.0), sharex=True)
-        result.plot(ax[0, 0], "normal_force_N")
-        result.plot(ax[1, 0], "force_x_N")
-        save_png(fig, args.plot)
+        save_figure(result.figure(), args.plot)
     summary = result.summary()
     if args.json:
         sys.stdout.write(json.dumps(jsonable(summary), allow_nan=False) + "\n")

@@ -52,6 +52,39 @@ VARIABLES: dict[str, tuple[str, str]] = {
 }
 
 
+#: Names of the recorded variables in figures.
+_PLOT_NAMES = {
+    "normal_force_N": "normal force N",
+    "force_x_N": "longitudinal force F_x",
+    "force_y_N": "lateral force F_y",
+    "creepage_x": "longitudinal creepage ξ",
+    "creepage_y": "lateral creepage η",
+    "spin_per_m": "spin φ",
+    "approach_m": "approach δ",
+    "contact_area_m2": "contact area",
+    "rail_deflection_m": "rail deflection w",
+    "wheel_displacement_m": "wheel displacement",
+    "irregularity_m": "irregularity z",
+}
+
+
+#: Above this many samples a curve is drawn as its min–max envelope.
+_ENVELOPE_POINTS = 4000
+
+
+def _envelope(
+    x: FloatArray, y: FloatArray, width: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Centres, minimum, mean and maximum of ``y`` over consecutive bins of ``width`` along
+    ascending ``x`` (the empty bins left out)."""
+    k = np.floor((x - x[0]) / width).astype(np.int64)
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    counts = np.diff(np.r_[starts, x.size])
+    mean = np.add.reduceat(y, starts) / counts
+    centre = x[0] + (k[starts] + 0.5) * width
+    return centre, np.minimum.reduceat(y, starts), mean, np.maximum.reduceat(y, starts)
+
+
 def open_dataset(path: str | Path, required: tuple[str, ...]) -> xr.Dataset:
     """Load a railcorr NetCDF file into memory; a missing or foreign file is a named error."""
     import xarray as xr
@@ -287,22 +320,171 @@ class PassageResult:
             y_m=ds["y_m"].values if wear else None,
         )
 
-    def plot(self, ax: Any = None, variable: str = "normal_force_N") -> Any:
-        """``variable`` of both rails against the position along the lap; returns the axes."""
-        from railcorr.plotting import axes
-
+    def _check_variable(self, variable: str) -> None:
         if variable not in self.data:
             raise ConfigError(
                 "variable", f"must be one of {', '.join(self.data)}, got {variable!r}"
             )
-        ax = axes(ax)
-        unit, desc = VARIABLES[variable]
+
+    def _sorted(self, variable: str) -> tuple[FloatArray, FloatArray, str, str]:
+        """Positions (ascending), the variable (2, n) in plotting units, its name and unit
+        (forces in kN)."""
         order = np.argsort(self.position_m, kind="stable")
-        for r, name in ((0, "rail 0 (low)"), (1, "rail 1 (high)")):
-            ax.plot(self.position_m[order], self.data[variable][r, order], lw=0.8, label=name)
-        ax.set_xlabel("position along the track x [m]")
-        ax.set_ylabel(f"{variable} [{unit}]")
-        ax.set_title(desc, fontsize=9)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        unit, _ = VARIABLES[variable]
+        values = self.data[variable][:, order]
+        name = _PLOT_NAMES.get(variable, variable)
+        if unit == "N":
+            return self.position_m[order], values / 1e3, name, "kN"
+        return self.position_m[order], values, name, "" if unit == "1" else unit
+
+    def _sleepers_m(self) -> FloatArray:
+        tp = self.case.track
+        return np.asarray((np.arange(tp.n_bays) + 0.5) * tp.sleeper_spacing_m)
+
+    def window_m(self, bays: int = 2) -> tuple[float, float]:
+        """``bays`` sleeper bays from a sleeper near the middle of the lap: (start, end), m."""
+        tp = self.case.track
+        k = max(0, min(tp.n_bays - bays, tp.n_bays // 2 - bays // 2))
+        start = (k + 0.5) * tp.sleeper_spacing_m
+        return start, min(start + bays * tp.sleeper_spacing_m, self.track_length_m)
+
+    def plot(
+        self,
+        ax: Any = None,
+        variable: str = "normal_force_N",
+        *,
+        window_m: tuple[float, float] | None = None,
+    ) -> Any:
+        """``variable`` of both rails against the position along the lap (forces in kN), or
+        over ``window_m`` (start, end) with the sleepers marked; returns the axes."""
+        from railcorr import plotting
+
+        self._check_variable(variable)
+        ax = plotting.axes(ax)
+        x, y, name, unit = self._sorted(variable)
+        sel = np.ones(x.size, dtype=bool)
+        if window_m is not None:
+            lo, hi = sorted(window_m)
+            sel = (x >= lo) & (x <= hi)
+            for s in self._sleepers_m():
+                if lo <= s <= hi:
+                    ax.axvline(s, color="0.55", lw=0.8, ls=":", zorder=0.5)
+        n = int(sel.sum())
+        for r in (0, 1):
+            st = plotting.rail_style(r, n)
+            if n > _ENVELOPE_POINTS and window_m is None:
+                # a lap of many sleeper bays would alias into a solid block: each bay's range
+                # (a band from its minimum to its maximum) and its mean
+                xb, lo_b, mean_b, hi_b = _envelope(x, y[r], self.case.track.sleeper_spacing_m)
+                ax.fill_between(xb, lo_b, hi_b, color=st["color"], alpha=0.3, lw=0, step="mid")
+                ax.plot(xb, mean_b, color=st["color"], ls=st["ls"], lw=1.0, label=st["label"])
+            else:
+                ax.plot(x[sel], y[r, sel], **st)
+        if window_m is not None:
+            ax.set_xlim(*sorted(window_m))
+        else:
+            ax.set_xlim(0.0, self.track_length_m)
+        ax.set_xlabel(
+            "position along the track x [m]" + (" (dotted: sleepers)" if window_m else "")
+        )
+        plotting.scaled_axis(
+            ax,
+            "y",
+            quantity=name,
+            unit=unit,
+            values=y[:, sel],
+            exponent=0 if unit == "kN" else None,
+        )
+        ax.grid(True, alpha=0.25)
         return ax
+
+    def reference_frequencies(self) -> list[Any]:
+        """Sleeper passing f_sp and its harmonics, and the sinusoidal corrugation's f_c (Hz),
+        as :class:`railcorr.plotting.Reference` lines."""
+        from railcorr.plotting import Reference
+
+        case = self.case
+        V = case.vehicle.speed_m_s
+        f_sp = V / case.track.sleeper_spacing_m
+        refs = [Reference("sleeper passing", f_sp, "$f_{sp}$")]
+        refs += [Reference(f"{n} × sleeper passing", n * f_sp, f"${n}f_{{sp}}$") for n in (2, 3)]
+        irr = case.irregularity
+        if irr.kind == "sinusoid":
+            L = self.track_length_m
+            f_c = V / (L / max(1, round(L / irr.wavelength_m)))
+            refs.append(Reference("corrugation", f_c, "$f_c$"))
+            refs.append(Reference("2 × corrugation", 2 * f_c, "$2f_c$"))
+        return refs
+
+    def plot_spectrum(
+        self, ax: Any = None, variable: str = "normal_force_N", *, f_max_Hz: float = 1500.0
+    ) -> Any:
+        """Amplitude spectrum (Hann, over the lap, mean removed) of ``variable`` for both rails
+        against frequency f = V/λ up to ``f_max_Hz``, with f_sp, its harmonics and f_c marked;
+        returns the axes."""
+        from railcorr import plotting
+        from railcorr.spectra import amplitude_spectrum
+
+        self._check_variable(variable)
+        ax = plotting.axes(ax)
+        _, y, name, unit = self._sorted(variable)
+        V = self.case.vehicle.speed_m_s
+        f_top = min(f_max_Hz, 0.45 * V / self.step_m)
+        top = 0.0
+        for r in (0, 1):
+            sp = amplitude_spectrum(y[r], self.step_m, window="hann", speed_m_s=V)
+            f, a = sp.frequency_Hz, sp.amplitude_m
+            sel = (f > 0) & (f <= f_top)
+            ax.plot(f[sel], a[sel], **plotting.rail_style(r, int(sel.sum())))
+            if sel.any():
+                top = max(top, float(a[sel].max()))
+        plotting.log_axis(ax, "y", label=f"{name} amplitude" + (f" [{unit}]" if unit else ""))
+        if top > 0.0:
+            ax.set_ylim(max(ax.get_ylim()[0], top * 1e-5), top * 2.0)
+        ax.set_xlim(0.0, f_top)
+        plotting.frequency_axis(ax, log=False, label="frequency f = V/λ")
+        plotting.mark_references(ax, self.reference_frequencies())
+        ax.grid(True, alpha=0.25)
+        return ax
+
+    def figure(
+        self, variables: tuple[str, ...] = ("normal_force_N", "force_x_N"), *, bays: int = 2
+    ) -> Any:
+        """The passage at a glance (``railcorr passage --plot``): for each variable a row with
+        the whole lap, a window of ``bays`` sleeper bays (shaded on the lap) and the spectrum.
+        Returns the figure."""
+        from railcorr import plotting
+
+        fig, axs = plotting.figure(
+            len(variables),
+            3,
+            figsize=(13.0, 3.3 * len(variables) + 0.9),
+            width_ratios=(1.25, 1.0, 1.1),
+        )
+        win = self.window_m(bays)
+        for i, var in enumerate(variables):
+            self.plot(axs[i, 0], var)
+            axs[i, 0].axvspan(*win, color="0.85", zorder=0)
+            self.plot(axs[i, 1], var, window_m=win)
+            self.plot_spectrum(axs[i, 2], var)
+            if i < len(variables) - 1:
+                for a in axs[i]:
+                    a.set_xlabel("")
+        axs[0, 0].set_title("(a) the lap: each bay's mean and range (grey: window b)", loc="left")
+        axs[0, 1].set_title(f"(b) {bays} sleeper bays", loc="left")
+        axs[0, 2].set_title("(c) spectrum (Hann, the lap)", loc="left")
+        V = self.case.vehicle.speed_kmh
+        handles, labels = axs[0, 1].get_legend_handles_labels()
+        fig.legend(
+            handles,
+            labels,
+            loc="outside lower center",
+            ncols=2,
+            fontsize=plotting.FONT["key"],
+            frameon=False,
+        )
+        fig.suptitle(
+            f"One passage at {V:g} km/h over the {self.track_length_m:g} m lap",
+            fontsize=plotting.FONT["title"],
+        )
+        return fig
