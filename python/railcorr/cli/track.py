@@ -54,7 +54,9 @@ def register(sub: Any) -> None:
     )
     rec.add_argument("--json", action="store_true", help="one JSON object on stdout")
     rec.add_argument("--csv", metavar="FILE", help="write f_Hz and re/im per x (m/N)")
-    rec.add_argument("--plot", metavar="FILE.png", help="magnitude and phase on log axes")
+    rec.add_argument(
+        "--plot", metavar="FILE.png", help="magnitude and phase on log axes (PNG + SVG beside)"
+    )
     rec.set_defaults(func=_receptance)
 
 
@@ -111,13 +113,13 @@ def _receptance(args: argparse.Namespace) -> int:
         write_atomic(args.csv, "\n".join(rows) + "\n")
     result = Receptance(f, tuple(labels), np.asarray(xs), H, args.load, summary)
     if args.plot:
-        from railcorr.plotting import figure, save_png
+        from railcorr.plotting import figure, save_figure
 
-        fig, axs = figure(2, 1, figsize=(7.0, 6.0), sharex=True)
+        fig, axs = figure(2, 1, figsize=(8.5, 6.5), sharex=True)
         result.plot(axs[0, 0])
         result.plot_phase(axs[1, 0])
         axs[0, 0].set_xlabel("")
-        save_png(fig, args.plot, dpi=120)
+        save_figure(fig, args.plot, dpi=120)
 
     if args.json:
         out = result.to_dict()

@@ -63,51 +63,53 @@ class Receptance(Results):
             dict(data["track"]),
         )
 
-    def plot(self, ax: Any = None) -> Any:
-        """|H| on log axes with the pinned–pinned and sleeper frequencies marked (phase: use
+    def plot(self, ax: Any = None, *, key: bool = True) -> Any:
+        """|H| on log axes (Hz, m/N) with the pinned–pinned and sleeper frequencies marked and
+        tagged above the data area, and (``key``) a key beside it naming them (phase: use
         :meth:`plot_phase`); returns the axes."""
         from railcorr import plotting
 
-        ax = plotting.axes(ax)
+        ax = plotting.axes(ax, figsize=(8.0, 4.5))
         for c, lab in enumerate(self.labels):
-            ax.loglog(self.f_Hz, np.abs(self.H[:, c]), label=f"x = {lab} m")
-        self._mark(ax, text=True)
-        ax.set_ylabel("|receptance| (m/N)")
-        ax.set_xlabel("frequency (Hz)")
-        ax.set_title(f"Cyclic track point receptance, {self.load_case} load", fontsize=9)
-        ax.legend(fontsize=8)
-        ax.grid(True, which="both", lw=0.3)
+            st = plotting.series_markers(self.H[:, c])
+            ax.plot(self.f_Hz, np.abs(self.H[:, c]), label=f"x = {lab} m", lw=1.2, **st)
+        ax.set_xlim(float(self.f_Hz[0]), float(self.f_Hz[-1]))
+        plotting.frequency_axis(ax)
+        plotting.log_axis(ax, "y", label="|receptance| [m/N]")
+        groups = plotting.mark_references(ax, self._references())
+        ax.set_title(f"Cyclic track point receptance, {self.load_case} load", loc="left")
+        ax.grid(True, which="major", alpha=0.25)
+        if key:
+            plotting.add_key(ax, series_from=ax, groups=groups)
         return ax
 
     def plot_phase(self, ax: Any = None) -> Any:
-        """The phase (deg) against frequency; returns the axes."""
+        """The phase (deg) against frequency, the same frequencies marked; returns the axes."""
         from railcorr import plotting
 
-        ax = plotting.axes(ax)
+        ax = plotting.axes(ax, figsize=(8.0, 4.5))
         for c, lab in enumerate(self.labels):
-            ax.semilogx(self.f_Hz, np.degrees(np.angle(self.H[:, c])), label=f"x = {lab} m")
-        self._mark(ax, text=False)
-        ax.set_ylabel("phase (deg)")
-        ax.set_xlabel("frequency (Hz)")
-        ax.grid(True, which="both", lw=0.3)
+            st = plotting.series_markers(self.H[:, c])
+            ax.plot(
+                self.f_Hz, np.degrees(np.angle(self.H[:, c])), label=f"x = {lab} m", lw=1.2, **st
+            )
+        ax.set_xlim(float(self.f_Hz[0]), float(self.f_Hz[-1]))
+        plotting.frequency_axis(ax)
+        plotting.mark_references(ax, self._references(), tags=False)
+        ax.set_ylabel("phase [deg]")
+        ax.set_ylim(-185.0, 185.0)
+        ax.set_yticks([-180, -90, 0, 90, 180])
+        ax.grid(True, which="major", alpha=0.25)
         return ax
 
-    def _mark(self, ax: Any, *, text: bool) -> None:
+    def _references(self) -> list[Any]:
+        from railcorr.plotting import Reference
+
         tr = self.track
-        marks = [(tr["pinned_pinned_Hz"], "pinned-pinned", "k")]
-        marks.append((tr["sleeper_symmetric_Hz"], "sleeper (in phase)", "tab:gray"))
+        refs = [
+            Reference("pinned-pinned", tr["pinned_pinned_Hz"], "$f_{pp}$"),
+            Reference("sleeper (in phase)", tr["sleeper_symmetric_Hz"], "$f_s$"),
+        ]
         if self.load_case == "single":
-            marks.append((tr["sleeper_antisymmetric_Hz"], "sleeper (anti-phase)", "tab:olive"))
-        for fm, name, color in marks:
-            if self.f_Hz[0] <= fm <= self.f_Hz[-1]:
-                ax.axvline(fm, color=color, ls="--", lw=0.8)
-                if text:
-                    ax.text(
-                        fm,
-                        ax.get_ylim()[1],
-                        f" {name} {fm:.0f} Hz",
-                        rotation=90,
-                        va="top",
-                        fontsize=7,
-                        color=color,
-                    )
+            refs.append(Reference("sleeper (anti-phase)", tr["sleeper_antisymmetric_Hz"], "$f_s'$"))
+        return refs
