@@ -6,7 +6,7 @@ modes with f_Hz 0, both members of each pair), mass and inertias. ``campbell [CO
 speed, whirl labels and crossings. Without CONFIG the calibrated default wheelset (``[wheelset]
 centrifugal_stiffening = true`` in CONFIG adds the pre-stress stiffening). Keys of the JSON:
 docs/wheelset.md. The JSON is the results object's ``to_dict()`` plus ``provenance`` (and the
-crossings); PNGs are written with :func:`railcorr.plotting.save_png`.
+crossings); figures are written as PNG with an SVG beside (:func:`railcorr.plotting.save_figure`).
 """
 
 from __future__ import annotations
@@ -131,7 +131,7 @@ def _modes(args: argparse.Namespace) -> int:
     listing = list_modes(b)
     out = {**listing.to_dict(), "provenance": provenance(_inputs(args, b))}
     if args.plot:
-        plotting.save_png(listing.plot(), args.plot)
+        plotting.save_figure(listing.plot(), args.plot)
     if args.json:
         print(json.dumps(jsonable(out), allow_nan=False))
         return 0
@@ -170,7 +170,7 @@ def _campbell(args: argparse.Namespace) -> int:
     lo, hi = fr if fr else (1.0, math.inf)
     cr = cb.crossings(lo, hi)
     if args.plot:
-        plotting.save_png(cb.plot(f_range_Hz=fr, wavelengths_m=lams, crossings=cr), args.plot)
+        plotting.save_figure(cb.plot(f_range_Hz=fr, wavelengths_m=lams, crossings=cr), args.plot)
     out = {
         **cb.to_dict(),
         "crossings": [

@@ -346,14 +346,25 @@ def find_crossings(
     return out
 
 
+#: Colour of each mode type (Okabe–Ito, :mod:`railcorr.plotting`).
 _COLOURS = {
-    "wheel": "tab:blue",
-    "bending": "tab:red",
-    "torsion": "tab:green",
-    "axial": "tab:purple",
-    "radial": "tab:brown",
+    "wheel": "#0072B2",
+    "bending": "#D55E00",
+    "torsion": "#009E73",
+    "axial": "#CC79A7",
+    "radial": "#E69F00",
     "rigid": "0.6",
 }
+
+
+def _twin_key(label: str) -> str:
+    """The label without its symmetry word: the sym and anti twins of a mode share it."""
+    return " ".join(w for w in label.split() if w not in ("sym", "anti"))
+
+
+def _twin_label(label: str) -> str:
+    """ "wheel (0,2) sym backward" → "wheel (0,2) sym/anti backward"."""
+    return " ".join("sym/anti" if w in ("sym", "anti") else w for w in label.split())
 
 
 def _draw_campbell(
@@ -363,43 +374,82 @@ def _draw_campbell(
     wavelengths_m: tuple[float, ...],
     crossings: list[Crossing] | None,
 ) -> None:
+    from railcorr import plotting
+
     top = max((float(np.nanmax(b.f_Hz)) for b in c.branches), default=1.0)
     lo, hi = f_range_Hz if f_range_Hz else (0.0, max(top, 1.0))
-    placed: list[tuple[float, str]] = []
+    v0, v1 = float(c.speed_kmh.min()), float(c.speed_kmh.max())
+    v1 = v1 if v1 > v0 else v0 + 1.0
+    ax.set_ylim(lo, hi)
+    ax.set_xlim(v0, v1)
+    ends: list[tuple[float, str, str, str]] = []
+    through_top: list[tuple[float, str, str]] = []
     for b in c.branches:
         if float(np.nanmax(b.f_Hz)) < lo or float(np.nanmin(b.f_Hz)) > hi:
             continue
         ls = ":" if b.whirl == "backward" else "-"
-        ax.plot(c.speed_kmh, b.f_Hz, ls, color=_COLOURS.get(b.type, "k"), lw=1.2)
-        y = float(b.f_Hz[-1])  # label at the right end of the line
-        if lo <= y <= hi:
-            # Lines ending together (the sym/anti twins of a wheel mode) share one label.
-            near = [k for k, (yp, _) in enumerate(placed) if abs(yp - y) < 0.008 * (hi - lo)]
-            if near:
-                yp, txt = placed[near[0]]
-                placed[near[0]] = (yp, txt if b.label in txt else txt + " + " + b.label)
-            else:
-                placed.append((y, b.label))
-    for y, txt in placed:
-        ax.annotate(txt, (float(c.speed_kmh[-1]), y), fontsize=6, ha="right", va="bottom")
-    V = np.linspace(float(c.speed_kmh.min()), float(c.speed_kmh.max()), 50)
+        colour = _COLOURS.get(b.type, "k")
+        ax.plot(c.speed_kmh, b.f_Hz, ls, color=colour, lw=1.2)
+        y = float(b.f_Hz[-1])  # labelled where the line leaves the plot, at the right
+        if y > hi and b.type != "rigid":  # ... or through the top: tagged there
+            k = int(np.argmax(b.f_Hz > hi))
+            if k > 0 and b.f_Hz[k - 1] >= lo:
+                f0, f1 = float(b.f_Hz[k - 1]), float(b.f_Hz[k])
+                s0, s1 = float(c.speed_kmh[k - 1]), float(c.speed_kmh[k])
+                v_top = s0 + (hi - f0) / (f1 - f0) * (s1 - s0)
+                twins = [
+                    k
+                    for k, (v, lab, _) in enumerate(through_top)
+                    if _twin_key(lab) == _twin_key(b.label) and abs(v - v_top) < 0.01 * (v1 - v0)
+                ]
+                if twins:
+                    v, lab, col = through_top[twins[0]]
+                    through_top[twins[0]] = (v, _twin_label(lab), col)
+                else:
+                    through_top.append((v_top, b.label, colour))
+            continue
+        if not lo <= y <= hi:
+            continue
+        # the rigid-body lines share one label; the sym/anti twins of a wheel mode ending
+        # together share one ("wheel (0,2) sym/anti backward"); the others get their own
+        twin = "rigid-body modes" if b.type == "rigid" else _twin_key(b.label)
+        near = [
+            k
+            for k, (yp, key, _, _) in enumerate(ends)
+            if key == twin and abs(yp - y) < 0.01 * (hi - lo)
+        ]
+        if near:
+            yp, key, txt, col = ends[near[0]]
+            ends[near[0]] = (yp, key, txt if b.type == "rigid" else _twin_label(txt), col)
+        else:
+            ends.append((y, twin, twin if b.type == "rigid" else b.label, colour))
+    V = np.linspace(v0, v1, 50)
+    right = []
     for lam in wavelengths_m:
-        ax.plot(V, V / 3.6 / lam, "--", color="0.7", lw=0.8)
-        # Label where the guide line leaves the plotted window (top edge or right edge).
-        vl = min(float(V[-1]), 0.98 * hi * 3.6 * lam)
-        ax.annotate(
-            f"λ = {lam * 1e3:.0f} mm", (vl, vl / 3.6 / lam), fontsize=7, color="0.4", ha="right"
+        ax.plot(V, V / 3.6 / lam, "--", color="0.6", lw=0.8)
+        label = f"λ {lam * 1e3:.0f} mm"
+        v_top = hi * 3.6 * lam  # where the guide line leaves through the top
+        if v_top <= v1:
+            if v_top >= v0:
+                through_top.append((v_top, label, "0.4"))
+        else:
+            right.append((v1 / 3.6 / lam, label, "0.4"))
+    if through_top:
+        plotting.top_tags(
+            ax,
+            [[v] for v, _, _ in through_top],
+            [t for _, t, _ in through_top],
+            color=[col for _, _, col in through_top],
         )
+    # one column for both: no label overlaps another
+    plotting.label_column(ax, [(y, t, c) for y, _, t, c in ends] + right)
     for x in crossings or []:
         if lo <= x.f_Hz <= hi:
             ax.plot(x.speed_kmh, x.f_Hz, "ko", ms=4)
-    ax.set_ylim(lo, hi)
-    v0, v1 = float(c.speed_kmh.min()), float(c.speed_kmh.max())
-    ax.set_xlim(v0, v1 if v1 > v0 else v0 + 1.0)
-    ax.set_xlabel("vehicle speed V (km/h)  [Ω = V / r0]")
-    ax.set_ylabel("frequency f (Hz)")
-    ax.set_title("Campbell diagram of the rotating wheelset (— forward, ··· backward)")
-    ax.grid(True, alpha=0.3)
+    ax.set_xlabel("vehicle speed V [km/h]  (Ω = V / r0)")
+    ax.set_ylabel("frequency f [Hz]")
+    ax.set_title("Campbell diagram of the wheelset (— forward, ··· backward whirl)", loc="left")
+    ax.grid(True, alpha=0.25)
 
 
 def plot_campbell(
@@ -409,8 +459,9 @@ def plot_campbell(
     wavelengths_m: tuple[float, ...] = (),
     crossings: list[Crossing] | None = None,
 ) -> Path:
-    """Write :meth:`Campbell.plot` to a PNG file (atomic, :func:`railcorr.plotting.save_png`)."""
+    """Write :meth:`Campbell.plot` to a PNG file and an SVG beside it (atomic,
+    :func:`railcorr.plotting.save_figure`); returns the PNG's path."""
     from railcorr import plotting
 
     ax = c.plot(f_range_Hz=f_range_Hz, wavelengths_m=wavelengths_m, crossings=crossings)
-    return plotting.save_png(ax, path)
+    return plotting.save_figure(ax, path)[0]

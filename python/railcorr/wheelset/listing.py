@@ -118,13 +118,15 @@ class ModeListing(Results):
         )
 
     def plot(self, ax: Any = None) -> Any:
-        """Frequency against harmonic n, one marker per mode shape coloured by type, flexible
-        modes labelled; returns the axes (a new figure if ``ax`` is None)."""
+        """Frequency against harmonic n, one marker per mode shape coloured by type, the
+        flexible modes named in a column right of each harmonic's markers (spread so that no
+        name overlaps another); returns the axes (a new figure if ``ax`` is None)."""
         from railcorr import plotting
         from railcorr.wheelset.campbell import _COLOURS
 
-        ax = plotting.axes(ax, figsize=(7.0, 5.0))
         shown = [m for m in self.modes if m.family == "c" or m.n == 0]
+        ns = sorted({m.n for m in shown}) or [0]
+        ax = plotting.axes(ax, figsize=(max(7.0, 2.1 * len(ns) + 1.2), 5.5))
         for t in sorted({m.type for m in shown}):
             sel = [m for m in shown if m.type == t]
             ax.plot(
@@ -136,34 +138,29 @@ class ModeListing(Results):
                 label=t,
             )
         top = max((m.f_Hz for m in shown), default=1.0)
-        texts: list[tuple[int, float, str]] = []
-        for m in shown:
-            if m.type == "rigid":
-                continue
-            # Near-equal modes of one n (the sym/anti twins of a wheel mode) share one label.
-            near = [
-                k for k, (n, f, _) in enumerate(texts) if n == m.n and abs(f - m.f_Hz) < 0.01 * top
-            ]
-            if near:
-                n, f, t = texts[near[0]]
-                texts[near[0]] = (n, f, f"{t} / {m.label.split()[-1]}")
-            else:
-                texts.append((m.n, m.f_Hz, m.label))
-        for n, f, t in texts:
-            ax.annotate(t, (n, f), xytext=(4, 0), textcoords="offset points", fontsize=6)
+        for n in ns:
+            items: list[tuple[float, str, Any]] = []
+            for m in sorted((m for m in shown if m.n == n), key=lambda m: m.f_Hz):
+                if m.type == "rigid":
+                    continue
+                # Near-equal modes of one n (the sym/anti twins of a wheel mode) share one label.
+                if items and abs(items[-1][0] - m.f_Hz) < 0.01 * top:
+                    f, t, c = items[-1]
+                    items[-1] = (f, f"{t} / {m.label.split()[-1]}", c)
+                else:
+                    items.append((m.f_Hz, m.label, _COLOURS.get(m.type, "k")))
+            plotting.label_column(ax, items, x=n, fontsize=6.5)
         ax.set_ylim(0.0, 1.05 * top if top > 0 else 1.0)
-        ns = [m.n for m in shown] or [0]
         ax.set_xticks(range(min(ns), max(ns) + 1))
-        ax.set_xlim(min(ns) - 0.3, max(ns) + 0.8)
+        ax.set_xlim(min(ns) - 0.3, max(ns) + 0.7)
         ax.set_xlabel("Fourier harmonic n (nodal diameters)")
-        ax.set_ylabel("frequency f (Hz)")
+        ax.set_ylabel("frequency f [Hz]")
         ax.set_title(
             f"Wheelset modes: {self.mass_kg:.0f} kg, I_axial {self.inertia_axial_kg_m2:.1f} kg m², "
             f"I_transverse {self.inertia_transverse_kg_m2:.1f} kg m²",
-            fontsize=9,
+            loc="left",
         )
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.grid(True, alpha=0.25)
         return ax
 
 
