@@ -629,10 +629,13 @@ def draw_band_levels(
     *reversed* (long wavelengths left); with ``limit`` the ISO 3095 limit curve is drawn as its own
     line.
     """
+    from railcorr import plotting
+
     lam = bands.centre_wavelength_m
     lev = bands.level_dB
     ok = np.isfinite(lev)
-    ax.semilogx(lam[ok], lev[ok], marker="o", ms=3, label=label, **line_kw)
+    style = {"lw": 1.2, **plotting.series_markers(lev[ok]), **line_kw}
+    ax.plot(lam[ok], lev[ok], label=label, **style)
     if limit:
         from railcorr.surface import iso3095_limit
 
@@ -645,7 +648,7 @@ def draw_band_levels(
             if bands.grid.fraction == 3
             else (f"ISO 3095 limit per 1/{bands.grid.fraction} band ({-shift:+.1f} dB)")
         )
-        ax.semilogx(lim.centre_wavelength_m, lim.level_dB - shift, "k--", lw=1.2, label=name)
+        ax.plot(lim.centre_wavelength_m, lim.level_dB - shift, "k--", lw=1.2, label=name)
         # Round-off-level bands (outside the synthesised range) would squash the scale.
         ax.set_ylim(
             float(np.min(lim.level_dB)) - shift - 30.0,
@@ -653,9 +656,7 @@ def draw_band_levels(
             - shift
             + 10.0,
         )
-    if not ax.xaxis_inverted():
-        ax.invert_xaxis()
-    ax.set_xlabel("wavelength λ [m]")
-    ax.set_ylabel("level L [dB re 1 µm]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    plotting.wavelength_axis(ax)  # log, mm, reversed as the field draws it
+    plotting.scaled_axis(ax, "y", quantity="level L", unit="dB re 1 µm", exponent=0)
+    ax.grid(True, which="major", alpha=0.25)
+    ax.legend(loc="best", fontsize=plotting.FONT["key"])

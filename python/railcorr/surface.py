@@ -595,11 +595,14 @@ class BroadbandRoughness:
 
         ax = plotting.axes(ax)
         x, z = self.x_m, self.z_m * 1e6
-        sel = x <= (self.length_m if length_m is None else length_m)
-        ax.plot(x[sel], z[sel], lw=0.5 if sel.sum() > 5000 else 0.8)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("z [µm]")
-        ax.set_title(f"roughness, seed {self.seed}: {self.spectrum.source}", fontsize=9)
+        end = self.length_m if length_m is None else length_m
+        sel = x <= end
+        ax.plot(x[sel], z[sel], lw=0.5 if sel.sum() > 5000 else 0.8, color=plotting.COLOURS["blue"])
+        ax.set_xlim(float(x[0]), min(float(end), self.length_m))
+        ax.set_xlabel("position along the track x [m]")
+        plotting.scaled_axis(ax, "y", quantity="roughness z", unit="µm", exponent=0)
+        ax.set_title(f"roughness, seed {self.seed}: {self.spectrum.source}", loc="left")
+        ax.grid(True, alpha=0.25)
         return ax
 
     def surface(self, y_m: Sequence[float] | FloatArray = (0.0,)) -> RailSurface:

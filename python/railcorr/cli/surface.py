@@ -224,31 +224,43 @@ def _spectrum(args: argparse.Namespace) -> int:
 
 
 def plot_roughness(path: str, r: Any, bands: Any) -> Any:
-    """Profile (whole track, first metre) and its one-third-octave levels; returns the figure."""
-    from railcorr.plotting import figure, save_png
+    """Profile (whole track, first metre) and its one-third-octave levels, written as PNG and
+    SVG; returns the figure."""
+    from matplotlib.figure import Figure
 
-    fig, axs = figure(3, 1, figsize=(8.0, 9.0))
-    r.plot(axs[0, 0])
-    r.plot(axs[1, 0], length_m=min(1.0, r.length_m))
-    axs[1, 0].set_title("")
-    axs[2, 0].semilogx(
+    from railcorr import plotting
+
+    fig = Figure(figsize=(10.0, 7.0), layout="constrained")
+    axs = fig.subplot_mosaic([["lap", "metre"], ["bands", "bands"]])
+    for a in axs.values():
+        plotting.style_axes(a)
+    r.plot(axs["lap"])
+    r.plot(axs["metre"], length_m=min(1.0, r.length_m))
+    axs["lap"].set_title(f"(a) the {r.length_m:g} m lap, seed {r.seed}", loc="left")
+    axs["metre"].set_title(f"(b) the first {min(1.0, r.length_m):g} m", loc="left")
+    axs["bands"].plot(
         r.spectrum.centre_wavelength_m,
         r.spectrum.level_dB,
         "s",
         mfc="none",
+        color=plotting.COLOURS["vermillion"],
         label="target spectrum",
     )
-    bands.plot(axs[2, 0], label="synthesised (Hann, 1/3 octave)")
-    save_png(fig, path, dpi=120)
+    bands.plot(axs["bands"], label="synthesised (Hann, 1/3 octave)")
+    axs["bands"].set_title(
+        f"(c) one-third-octave band levels; target: {r.spectrum.source}", loc="left"
+    )
+    plotting.save_figure(fig, path, dpi=120)
     return fig
 
 
 def plot_band_spectrum(path: str, bands: Any, title: str = "") -> Any:
-    """Band levels on a reversed wavelength axis with the ISO 3095 limit; returns the figure."""
-    from railcorr.plotting import figure, save_png
+    """Band levels on a reversed wavelength axis with the ISO 3095 limit, written as PNG and
+    SVG; returns the figure."""
+    from railcorr import plotting
 
-    fig, axs = figure(figsize=(8.0, 4.5))
+    fig, axs = plotting.figure(figsize=(8.0, 4.5))
     bands.plot(axs[0, 0])
-    axs[0, 0].set_title(title)
-    save_png(fig, path, dpi=120)
+    axs[0, 0].set_title(title, loc="left")
+    plotting.save_figure(fig, path, dpi=120)
     return fig
