@@ -8,7 +8,6 @@ leading edge at +x, on the right), colour bars with units. Uses matplotlib's Agg
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,6 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.tri import Triangulation
 
-from railcorr._io import write_atomic
 from railcorr.contact.kernel import ContactMesh, NormalResult, TangentialResult, _level_function
 
 __all__ = ["plot_contact", "save_contact_plot"]
@@ -48,7 +46,11 @@ def plot_contact(
     tri = Triangulation(lat.x * _MM, lat.y * _MM, lat.triangles)
     level = _level_function(mesh, normal.pressure_Pa, normal.contact)
     panels = 1 if tangential is None else 4
-    fig = Figure(figsize=(6.0 * min(panels, 2), 4.6 * (1 if panels == 1 else 2)), dpi=110)
+    fig = Figure(
+        figsize=(6.0 * min(panels, 2), 4.6 * (1 if panels == 1 else 2)),
+        dpi=110,
+        layout="constrained",
+    )
     FigureCanvasAgg(fig)
     axes = [fig.add_subplot(1 if panels == 1 else 2, min(panels, 2), k + 1) for k in range(panels)]
 
@@ -93,7 +95,7 @@ def plot_contact(
         div = np.zeros(mesh.n_nodes)
         div[normal.contact & t.stick] = 1.0
         div[normal.contact & ~t.stick] = 2.0
-        cmap = ListedColormap(["0.92", "tab:blue", "tab:red"])
+        cmap = ListedColormap(["0.92", "#0072B2", "#D55E00"])  # Okabe–Ito: stick, slip
         # hexagonal markers one lattice spacing wide (points² from the axes' size in data units)
         ax.set_xlim(lat.x.min() * _MM, lat.x.max() * _MM)
         span = (lat.x.max() - lat.x.min()) / mesh.element_size_m
@@ -120,8 +122,7 @@ def plot_contact(
         _vectors(ax, mesh, sel[t.slip_m[sel] > 0.0], t.slip_x_m, t.slip_y_m, "w")
         frame(ax, "slip (local shift S, eq 8)")
     if title:
-        fig.suptitle(title)
-    fig.tight_layout()
+        fig.suptitle(title, fontsize=10)
     return fig
 
 
@@ -149,8 +150,7 @@ def save_contact_plot(
     *,
     title: str | None = None,
 ) -> None:
-    """Write :func:`plot_contact` as a PNG to ``path`` (atomically)."""
-    fig = plot_contact(normal, tangential, title=title)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    write_atomic(path, buf.getvalue())
+    """Write :func:`plot_contact` as a PNG to ``path`` and an SVG beside it (atomically)."""
+    from railcorr.plotting import save_figure
+
+    save_figure(plot_contact(normal, tangential, title=title), path, dpi=110)
