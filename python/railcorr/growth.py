@@ -618,22 +618,25 @@ class GrowthResult:
         return self.summary()
 
     def plot(self, ax: Any = None) -> Any:
-        """Growth rate per band for both rails on a reversed wavelength axis (Figure 11), growing
-        bands shaded; returns the axes."""
-        from railcorr.plotting import axes
+        """Growth rate per band for both rails on a reversed wavelength axis in mm (Figure 11),
+        growing bands shaded, γ in scaled units; returns the axes."""
+        from railcorr import plotting
 
-        ax = axes(ax)
-        for r, (style, name) in enumerate((("-o", "rail 0 (low)"), ("--s", "rail 1 (high)"))):
+        ax = plotting.axes(ax)
+        lam = self.band_centre_m
+        for r in (0, 1):
             g = self.growth_rate[r]
-            ax.semilogx(self.band_centre_m, g, style, lw=1.0, ms=3, label=name)
-            ax.fill_between(self.band_centre_m, 0.0, g, where=g > 0, alpha=0.15, step="mid")
+            st = plotting.rail_style(r, int(np.isfinite(g).sum()))
+            ax.plot(lam, g, **st)
+            ax.fill_between(lam, 0.0, g, where=g > 0, color=st["color"], alpha=0.15, step="mid")
         ax.axhline(0.0, color="k", lw=0.6)
-        if not ax.xaxis_inverted():
-            ax.invert_xaxis()
-        ax.set_xlabel("wavelength λ [m] (reversed)")
-        ax.set_ylabel("growth rate γ per passage (eq 21)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        plotting.wavelength_axis(ax)
+        gr = self.growth_rate
+        plotting.scaled_axis(
+            ax, "y", quantity="growth rate γ", unit="per passage", values=gr[np.isfinite(gr)]
+        )
+        ax.grid(True, which="major", alpha=0.25)
+        ax.legend(fontsize=plotting.FONT["key"])
         return ax
 
     def save(self, path: str | Path) -> Path:
