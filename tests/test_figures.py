@@ -376,3 +376,26 @@ def test_growth_result_plot(runs: dict[str, Path]) -> None:
     from railcorr.growth import GrowthResult
 
     _ok(GrowthResult.load(runs["broadband"]).plot().get_figure())
+
+
+@pytest.mark.parametrize("kind", ["sinusoid", "iso3095"])
+def test_report_of_a_real_run_passes_the_layout_check(tmp_path: Path, kind: str) -> None:
+    """A real (short, coarse) growth run, not arrays: NaN bands, real spectra, real lines."""
+    from railcorr.growth import run_growth
+    from railcorr.report import report_figures
+
+    case = Case.from_dict(
+        {
+            "vehicle": {"wheelset": "rigid", "speed_kmh": 100.0},
+            "track": {"n_bays": 5},
+            "contact": {"model": "hertz-fastsim", "element_size_m": 2e-3},
+            "rails": {"nodes_per_element": 2},  # 1 mm rail grid: the ISO bands down to 3.15 mm
+            "irregularity": {"kind": kind},
+            "run": {"run_in_m": 3.0, "passages": 1, "passages_per_update": 10},
+        }
+    )
+    run_growth(case, tmp_path / "run.nc")
+    for name, fig in report_figures(tmp_path / "run.nc").items():
+        fig.set_dpi(DPI)
+        problems = check_layout(fig)
+        assert problems == [], f"{kind} {name}:\n" + "\n".join(problems)
