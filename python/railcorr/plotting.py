@@ -878,10 +878,18 @@ def _texts(fig: Any, renderer: Any) -> list[tuple[Any, Any]]:
             continue
         for tick in axis.get_major_ticks() + axis.get_minor_ticks():
             tick_labels.update((id(tick.label1), id(tick.label2)))
+        if not axis.get_visible() or (axis.axes is not None and not axis.axes.axison):
+            continue  # an axis switched off draws no tick label
         for tick in _drawn_ticks(axis):
             if tick.get_visible():
                 drawn += [lab for lab in (tick.label1, tick.label2) if lab.get_visible()]
-    candidates = [t for t in fig.findobj(Text) if id(t) not in tick_labels] + drawn
+    hidden: set[int] = set()
+    for axis in fig.findobj(Axis):
+        if not axis.get_visible() or (axis.axes is not None and not axis.axes.axison):
+            hidden.update(id(t) for t in axis.findobj(Text))
+    candidates = [
+        t for t in fig.findobj(Text) if id(t) not in tick_labels and id(t) not in hidden
+    ] + drawn
     out, seen = [], set()
     for t in candidates:
         if id(t) in seen or not t.get_visible() or not t.get_text().strip():
