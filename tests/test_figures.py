@@ -378,7 +378,7 @@ def test_growth_result_plot(runs: dict[str, Path]) -> None:
     _ok(GrowthResult.load(runs["broadband"]).plot().get_figure())
 
 
-@pytest.mark.parametrize("kind", ["sinusoid", "iso3095"])
+@pytest.mark.parametrize("kind", ["sinusoid", "iso3095", "none"])
 def test_report_of_a_real_run_passes_the_layout_check(tmp_path: Path, kind: str) -> None:
     """A real (short, coarse) growth run, not arrays: NaN bands, real spectra, real lines."""
     from railcorr.growth import run_growth
@@ -395,7 +395,10 @@ def test_report_of_a_real_run_passes_the_layout_check(tmp_path: Path, kind: str)
         }
     )
     run_growth(case, tmp_path / "run.nc")
-    for name, fig in report_figures(tmp_path / "run.nc").items():
+    figs = report_figures(tmp_path / "run.nc")
+    for name, fig in figs.items():
         fig.set_dpi(DPI)
         problems = check_layout(fig)
         assert problems == [], f"{kind} {name}:\n" + "\n".join(problems)
+    if kind == "none":  # smooth rails: the band figures say why they are empty
+        assert "no band holds initial roughness" in figs["growth_rate"].axes[0].texts[0].get_text()

@@ -315,6 +315,8 @@ def figure_growth_rate(d: RunData) -> Any:
     """Figure 11: the global corrugation growth rate γ per 1/24-octave band (eq 21), both
     rails, reversed wavelength axis in mm, growing bands shaded, the wavelength-fixing
     frequencies marked; bars for a single-band run."""
+    if d.band_count == 0:
+        return _no_bands(d, "Global corrugation growth rate (eq 21)")
     if d.single_band:
         return _bars_growth_rate(d)
     fig, ax = _band_axes(d, d.growth_rate)
@@ -338,6 +340,8 @@ def figure_growth_rate(d: RunData) -> Any:
 def figure_wear_ratio(d: RunData) -> Any:
     """Figure 12: wear depth amplitude over initial roughness amplitude per band, both rails;
     bars for a single-band run."""
+    if d.band_count == 0:
+        return _no_bands(d, "Wear depth amplitude / initial roughness amplitude")
     if d.single_band:
         return _bars(
             d,
@@ -361,6 +365,8 @@ def figure_force_ratio(d: RunData) -> Any:
     amplitude against the excitation frequency V/λ, both rails; bars for a single-band run."""
     names = ("longitudinal", "normal")
     data = [d.longitudinal_force_ratio_N_m, d.normal_force_ratio_N_m]
+    if d.band_count == 0:
+        return _no_bands(d, "Contact force amplitudes / initial roughness amplitude")
     if d.single_band:
         return _bars(
             d,
@@ -389,6 +395,24 @@ def figure_force_ratio(d: RunData) -> Any:
         ax.grid(True, which="major", alpha=0.25)
     plotting.add_key(
         fig, series_from=axs[0, 0], groups=groups, speed_m_s=d.speed_m_s, title=_run_note(d)
+    )
+    return fig
+
+
+def _no_bands(d: RunData, title: str) -> Any:
+    """The figure of a band quantity for a run without initial roughness: it says so."""
+    fig, axs = plotting.figure(figsize=(7.0, 3.0))
+    ax = axs[0, 0]
+    ax.set_axis_off()
+    ax.text(
+        0.5,
+        0.5,
+        f"{title}:\nno band holds initial roughness on either rail "
+        f"(irregularity kind '{d.case.irregularity.kind}'),\nso there is no ratio to draw.",
+        ha="center",
+        va="center",
+        fontsize=plotting.FONT["label"],
+        transform=ax.transAxes,
     )
     return fig
 
