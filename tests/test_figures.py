@@ -19,15 +19,13 @@ import pytest
 
 from railcorr import plotting
 from railcorr.case import Case
-from railcorr.plotting import Reference, check_layout
+from railcorr.plotting import LayoutError, Reference, assert_layout, check_layout
 
 DPI = 50
 
 
 def _ok(fig: Any, **kw: Any) -> None:
-    fig.set_dpi(DPI)
-    problems = check_layout(fig, **kw)
-    assert problems == [], "\n".join(problems)
+    assert_layout(fig, dpi=DPI, **kw)
 
 
 # --------------------------------------------------------------------------- the checker
@@ -49,9 +47,21 @@ def test_check_layout_finds_overlaps_offsets_small_axes_and_sparse_wavelength_ti
     text = "\n".join(problems)
     assert "'overlapping text' and 'overlapping text' overlap" in text
     assert "offset text" in text
-    assert "wavelength axis" in text and "labelled ticks" in text
+    assert "wavelength x axis" in text and "labelled ticks" in text
     assert "'outside' reaches outside the figure" in text
     assert sum("of the figure's height" in p for p in problems) == 4
+    # assert_layout: the same problems as one failure naming the figure, the dpi restored
+    fig.set_dpi(72.0)
+    with pytest.raises(LayoutError) as err:
+        assert_layout({"bad": fig, "clean": plotting.figure()[0]}, dpi=DPI)
+    assert list(err.value.problems) == ["bad"] and err.value.problems["bad"] == problems
+    assert isinstance(err.value, AssertionError)
+    assert "bad: texts 'overlapping text'" in str(err.value)
+    assert fig.dpi == 72.0
+    with pytest.raises(LayoutError, match="#1"):
+        assert_layout([plotting.figure()[0], axs[2]], dpi=DPI)  # an axes: its figure
+    with pytest.raises(ValueError, match="no figure"):
+        assert_layout({})
 
 
 def test_check_layout_passes_a_clean_figure_and_the_tags_keep_clear() -> None:
@@ -217,10 +227,7 @@ def test_report_figures_pass_the_layout_check(runs: dict[str, Path], kind: str) 
     assert d.single_band == (kind == "sinusoid")
     figs = report_figures(d)
     assert list(figs) == list(FIGURES)
-    for name, fig in figs.items():
-        fig.set_dpi(DPI)
-        problems = check_layout(fig)
-        assert problems == [], f"{kind} {name}:\n" + "\n".join(problems)
+    assert_layout(figs, dpi=DPI)
 
 
 def test_report_draws_the_papers_layout(runs: dict[str, Path]) -> None:
@@ -396,9 +403,6 @@ def test_report_of_a_real_run_passes_the_layout_check(tmp_path: Path, kind: str)
     )
     run_growth(case, tmp_path / "run.nc")
     figs = report_figures(tmp_path / "run.nc")
-    for name, fig in figs.items():
-        fig.set_dpi(DPI)
-        problems = check_layout(fig)
-        assert problems == [], f"{kind} {name}:\n" + "\n".join(problems)
+    assert_layout(figs, dpi=DPI)
     if kind == "none":  # smooth rails: the band figures say why they are empty
         assert "no band holds initial roughness" in figs["growth_rate"].axes[0].texts[0].get_text()

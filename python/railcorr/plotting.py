@@ -46,9 +46,11 @@ from railcorr._io import write_atomic
 __all__ = [
     "COLOURS",
     "RAIL_LABELS",
+    "LayoutError",
     "Reference",
     "ReferenceGroup",
     "add_key",
+    "assert_layout",
     "axes",
     "check_layout",
     "figure",
@@ -947,35 +949,112 @@ def check_layout(
             if dx > tol and dy > tol:
                 problems.append(f"texts {_describe(ti)} and {_describe(tj)} overlap")
     for ax in fig.get_axes():
-        if not ax.get_visible() or _is_colorbar(ax):
+        if not ax.get_visible():
             continue
         h = ax.get_window_extent(renderer).height / fb.height
         name = _axes_name(ax)
-        if h < min_height_fraction - 1e-9:
+        if h < min_height_fraction - 1e-9 and not _is_colorbar(ax):
             problems.append(
                 f"axes {name} is {h:.2f} of the figure's height (< {min_height_fraction:.2f})"
             )
-        for axis in (ax.xaxis, ax.yaxis):
+        for which, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            if not axis.get_visible() or not ax.axison:
+                continue
             if "wavelength" in axis.get_label_text().lower():
                 n = sum(
                     1
                     for tick in _drawn_ticks(axis)
                     if tick.get_visible()
-                    and tick.label1.get_visible()
-                    and tick.label1.get_text().strip()
+                    and any(
+                        lab.get_visible() and lab.get_text().strip()
+                        for lab in (tick.label1, tick.label2)
+                    )
                 )
                 if n < min_wavelength_ticks:
                     problems.append(
-                        f"wavelength axis of {name} has {n} labelled ticks "
+                        f"wavelength {which} axis of axes {name} has {n} labelled ticks "
                         f"(< {min_wavelength_ticks})"
                     )
             off = axis.get_offset_text()
             if off.get_visible() and off.get_text().strip():
                 problems.append(
-                    f"axis of {name} shows the offset text {off.get_text()!r}: "
+                    f"{which} axis of axes {name} shows the offset text {off.get_text()!r}: "
                     "put the scale into the label"
                 )
     return problems
+
+
+class LayoutError(AssertionError):
+    """Figures that fail :func:`check_layout`: ``problems`` maps each failing figure's name to
+    its problems. An ``AssertionError``, so that a test reports it as a failure."""
+
+    def __init__(self, problems: dict[str, list[str]]) -> None:
+        self.problems = problems
+        n = sum(len(p) for p in problems.values())
+        lines = [f"{n} layout problem(s) in {len(problems)} figure(s):"]
+        for name, found in problems.items():
+            lines += [f"  {name}: {p}" for p in found]
+        super().__init__("\n".join(lines))
+
+
+def assert_layout(
+    figures: Any,
+    *,
+    dpi: float | None = None,
+    min_height_fraction: float = 1.0 / 3.0,
+    min_wavelength_ticks: int = 4,
+    tolerance_px: float = 0.5,
+) -> None:
+    """Run :func:`check_layout` on each figure and raise :class:`LayoutError` naming every
+    figure with a problem (return None when all pass): the one-line check of a test.
+
+    ``figures``: a figure, an axes (its figure is checked), a sequence of them (named by
+    position, "#0", "#1", …) or a mapping name → figure or axes (as
+    :func:`railcorr.report.report_figures` returns). ``dpi``: draw at this resolution (a
+    low one is faster; the layout is in points, so placement does not change), the figure's
+    own dpi restored afterwards. The keywords are :func:`check_layout`'s limits. An empty
+    collection is an error (a test that checks nothing cannot fail)."""
+    from collections.abc import Mapping
+
+    if isinstance(figures, Mapping):
+        items = [(str(k), v) for k, v in figures.items()]
+    elif isinstance(figures, list | tuple):
+        items = [(f"#{i}", v) for i, v in enumerate(figures)]
+    else:
+        items = [(_figure_name(figures), figures)]
+    if not items:
+        raise ValueError("assert_layout: no figure given (an empty collection checks nothing)")
+    failed: dict[str, list[str]] = {}
+    for name, f in items:
+        fig = _figure_of(f)
+        own = fig.dpi
+        if dpi is not None:
+            fig.set_dpi(dpi)
+        try:
+            found = check_layout(
+                fig,
+                min_height_fraction=min_height_fraction,
+                min_wavelength_ticks=min_wavelength_ticks,
+                tolerance_px=tolerance_px,
+            )
+        finally:
+            if dpi is not None:
+                fig.set_dpi(own)
+        if found:
+            failed[name] = found
+    if failed:
+        raise LayoutError(failed)
+
+
+def _figure_name(fig_or_ax: Any) -> str:
+    fig = _figure_of(fig_or_ax)
+    title = fig._suptitle.get_text() if getattr(fig, "_suptitle", None) is not None else ""
+    if not title:
+        for ax in fig.get_axes():
+            title = ax.get_title() or ax.get_title("left")
+            if title:
+                break
+    return repr(title.replace("\n", " ")[:60]) if title else "the figure"
 
 
 def _is_colorbar(ax: Any) -> bool:
