@@ -324,10 +324,8 @@ def test_receptance_figure() -> None:
     f = np.geomspace(20.0, 3000.0, 120)
     H = track.point_receptance(f, [0.0, 0.3], load="single")
     rec = Receptance(f, ("0.0", "0.3"), np.array([0.0, 0.3]), H, "single", track.summary())
-    fig, axs = plotting.figure(2, 1, figsize=(8.5, 6.5), sharex=True)
-    rec.plot(axs[0, 0])
-    rec.plot_phase(axs[1, 0])
-    axs[0, 0].set_xlabel("")
+    fig = rec.figure()  # what `railcorr track receptance --plot` writes
+    assert len(fig.axes) == 2 and fig.axes[1].get_ylabel() == "phase [deg]"
     _ok(fig)
     _ok(rec.plot().get_figure())
 

@@ -113,13 +113,9 @@ def _receptance(args: argparse.Namespace) -> int:
         write_atomic(args.csv, "\n".join(rows) + "\n")
     result = Receptance(f, tuple(labels), np.asarray(xs), H, args.load, summary)
     if args.plot:
-        from railcorr.plotting import figure, save_figure
+        from railcorr.plotting import save_figure
 
-        fig, axs = figure(2, 1, figsize=(8.5, 6.5), sharex=True)
-        result.plot(axs[0, 0])
-        result.plot_phase(axs[1, 0])
-        axs[0, 0].set_xlabel("")
-        save_figure(fig, args.plot, dpi=120)
+        save_figure(result.figure(), args.plot, dpi=120)
 
     if args.json:
         out = result.to_dict()

@@ -102,6 +102,17 @@ class Receptance(Results):
         ax.grid(True, which="major", alpha=0.25)
         return ax
 
+    def figure(self) -> Any:
+        """The figure ``railcorr track receptance --plot`` writes: |H| (:meth:`plot`) over the
+        phase (:meth:`plot_phase`), sharing the frequency axis."""
+        from railcorr import plotting
+
+        fig, axs = plotting.figure(2, 1, figsize=(8.5, 6.5), sharex=True)
+        self.plot(axs[0, 0])
+        self.plot_phase(axs[1, 0])
+        axs[0, 0].set_xlabel("")
+        return fig
+
     def _references(self) -> list[Any]:
         from railcorr.plotting import Reference
 
