@@ -384,6 +384,7 @@ def test_the_growth_map_is_centred_on_zero_hatched_and_its_labels_do_not_overlap
     from matplotlib.text import Text
     from matplotlib.transforms import Bbox
 
+    from railcorr.plotting import assert_layout
     from railcorr.sweep import CharacteristicLine
 
     # crowded lines: crossings 1 % apart and the track's own, as a flexible wheelset gives
@@ -393,6 +394,7 @@ def test_the_growth_map_is_centred_on_zero_hatched_and_its_labels_do_not_overlap
     )
     res = replace(serial, lines=serial.lines + crowd)
     axs = res.plot()
+    assert_layout(axs[0, 0].get_figure())  # the project's check: no overlap, nothing cut off
     canvas = FigureCanvasAgg(axs[0, 0].get_figure())
     canvas.draw()
     renderer = canvas.get_renderer()

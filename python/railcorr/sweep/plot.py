@@ -189,25 +189,26 @@ def draw_growth_map(ax: Any, result: SweepResult, rail: int, panel: int = 0) -> 
     gap = 1.3 * LABEL_FONTSIZE / max(h_pt, 1.0)
     placed = _spread([e[1] for e in ends], gap, 0.0, 1.0)
     for (ex, ey, text, style), yy in zip(ends, placed, strict=True):
-        ax.annotate(
+        # the leader a line of its own, the label a plain text: a text's extent is its words
+        # (an annotation's would hold its leader, and neighbours' leaders would "overlap")
+        ax.plot(
+            [ex, 1.01, 1.025],
+            [ey, ey, yy],
+            transform=ax.transAxes,
+            clip_on=False,
+            color="0.45",
+            lw=0.5,
+        )
+        ax.text(
+            1.03,
+            yy,
             text,
-            xy=(ex, ey),
-            xycoords="axes fraction",
-            xytext=(1.03, yy),
-            textcoords="axes fraction",
+            transform=ax.transAxes,
             ha="left",
             va="center",
             fontsize=LABEL_FONTSIZE,
             color=style["color"],
-            annotation_clip=False,
-            arrowprops={
-                "arrowstyle": "-",
-                "color": "0.45",
-                "lw": 0.5,
-                "shrinkA": 0.0,
-                "shrinkB": 0.0,
-                "connectionstyle": "arc,angleA=180,angleB=0,armA=6,armB=0,rad=0",
-            },
+            clip_on=False,
         )
     title = RAIL_NAMES[rail]
     values = dict(result.panels())[panel]
