@@ -404,3 +404,63 @@ def test_report_of_a_real_run_passes_the_layout_check(tmp_path: Path, kind: str)
     assert_layout(figs, dpi=DPI)
     if kind == "none":  # smooth rails: the band figures say why they are empty
         assert "no band holds initial roughness" in figs["growth_rate"].axes[0].texts[0].get_text()
+
+
+# --------------------------------------------------------------------------- the study's figures
+def _rail_mechanism(rail: int, rng: np.random.Generator) -> Any:
+    from railcorr.study.mechanism import PARTS, RailMechanism
+
+    parts = {p: complex(*rng.normal(0.0, 2e-6, 2)) for p in PARTS}
+    c = complex(1e-5, 0.0)
+    fields: dict[str, Any] = dict(
+        rail=rail,
+        wavelength_m=0.11,
+        frequency_Hz=358.6,
+        corrugation_m=c,
+        total=sum(parts.values()),
+        amount=parts["normal"],
+        placement=parts["patch_shift"],
+        normal_force_N_m=2.4e8 + 1e8j,
+        creepage_per_m=7e-5j,
+        force_x_N_m=1e7j,
+        centroid_shift=1e-3j,
+        pressure_shift=1e-3j,
+        geometric_shift=1e-3j,
+        mean_wear_m=6e-10,
+        mean_centroid_m=-5e-3,
+        dV_dN_m_N=1e-14,
+        dV_dxi_m=1e-7,
+        dc_dN_m_N=1e-9,
+        dc_dxi_m=1e-2,
+        mean_normal_force_N=1e5,
+        mean_creepage_x=2e-3,
+        mean_force_x_N=2e4,
+    )
+    fields.update(parts)
+    return RailMechanism(**fields)
+
+
+def test_study_figures_pass_the_layout_check() -> None:
+    """The paper study's scan, bars, ensemble and mechanism phasors (railcorr.study.figures)."""
+    from railcorr.study.figures import plot_bars, plot_ensemble, plot_mechanism, plot_scan
+    from railcorr.study.mechanism import MechanismResult
+
+    rng = np.random.default_rng(3)
+    v = np.arange(125.0, 161.0, 5.0)
+    g = 1e-6 * np.vstack([np.sin(v / 7.0), np.cos(v / 5.0)])
+    p = np.vstack([150.0 * np.sin(v / 9.0), 90.0 * np.cos(v / 4.0)])
+    _ok(plot_scan(v, g, p, crossing_kmh=142.0, title="B-F: speed scan"))
+    variants = ["paper case", "hertz-fastsim", "rigid wheelset", "scheme paper"]
+    variants += [f"track.rail_damping_ratio = {x}" for x in (0, 0.02)]
+    bars = {n: (float(rng.normal(0, 1e-6)), float(rng.normal(0, 1e-6))) for n in variants}
+    _ok(plot_bars(bars, quantity="γ", unit="per passage", title="B-F: contrasts"))
+    phases = {n: (float(rng.uniform(-180, 180)), float(rng.uniform(-180, 180))) for n in variants}
+    _ok(plot_bars(phases, quantity="wear phase", unit="°", scaled=False, title="B-F"))
+    lam = 0.6 * 2.0 ** (-np.arange(0, 120) / 24.0)
+    lam = lam[lam > 0.02]
+    mean = 1e-6 * np.vstack([np.sin(np.log(lam) * 3), np.cos(np.log(lam) * 2)])
+    _ok(plot_ensemble(lam, mean, mean - 5e-7, mean + 5e-7, title="ISO-142: 8 seeds"))
+    m = MechanismResult(
+        Case.from_dict({}), (_rail_mechanism(0, rng), _rail_mechanism(1, rng)), (0.01, 0.02)
+    )
+    _ok(plot_mechanism(m))

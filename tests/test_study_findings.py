@@ -95,3 +95,5 @@ def test_ensemble_significance_is_the_sign_of_p05_and_p95() -> None:
     e = Ensemble(g, np.array([0.1, 0.2, 0.3]))
     assert e.significant[0].tolist() == [True, False, True]
     assert e.mean[0, 0] == pytest.approx(1.5)
+    # one seed has no spread: nothing is significant, whatever its sign
+    assert not Ensemble(g[:1], e.band_centre_m).significant.any()

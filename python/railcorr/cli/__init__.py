@@ -25,6 +25,7 @@ _COMMAND_MODULES = (
     "railcorr.cli.growth",
     "railcorr.cli.sweep",
     "railcorr.cli.report",
+    "railcorr.cli.study",
     "railcorr.cli.demo",
 )
 

@@ -18,13 +18,12 @@ point runs (a bad grid, a ``--set`` of an unknown key or a bad value, naming it)
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
-from collections.abc import Iterator
 from typing import Any
 
 from railcorr.case import Case
+from railcorr.cli._executors import add_executor_arguments, executor_from_args
 from railcorr.cli.passage import output_file, print_notes, progress_wanted
 from railcorr.results import jsonable
 
@@ -65,22 +64,7 @@ def register(sub: Any) -> None:
         help="seeds of the ISO 3095 roughness (irregularity.seed), A:B inclusive or S1,S2,...; "
         "the case's irregularity must be kind = 'iso3095'",
     )
-    where = p.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers",
-        type=int,
-        metavar="N",
-        help="local worker processes, one thread each (default: the number of cores)",
-    )
-    where.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="the Dask scheduler to run on (tcp://host:8786, tls://host:8786); needs "
-        'pip install "railcorr[distributed]"',
-    )
-    p.add_argument("--tls-ca-file", metavar="FILE", help="tls:// only: the CA certificate (PEM)")
-    p.add_argument("--tls-cert", metavar="FILE", help="tls:// only: this client's certificate")
-    p.add_argument("--tls-key", metavar="FILE", help="tls:// only: its private key")
+    add_executor_arguments(p)
     p.add_argument("--out", required=True, metavar="SWEEP.nc", help="the sweep file to write")
     p.add_argument(
         "--resume",
@@ -91,32 +75,6 @@ def register(sub: Any) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="the growth maps (one per rail)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_run)
-
-
-@contextlib.contextmanager
-def _executor(args: argparse.Namespace, n_points: int) -> Iterator[Any]:
-    """The executor the flags ask for (Dask imported only for --scheduler)."""
-    from railcorr.errors import ConfigError
-    from railcorr.sweep.executors import dask_executor, dask_security, process_pool
-
-    tls = {
-        "--tls-ca-file": args.tls_ca_file,
-        "--tls-cert": args.tls_cert,
-        "--tls-key": args.tls_key,
-    }
-    if args.scheduler is None:
-        given = [k for k, v in tls.items() if v]
-        if given:
-            raise ConfigError(given[0], "applies to a --scheduler tls:// address only")
-        pool = process_pool(args.workers)
-        pool.workers = max(1, min(pool.workers, n_points))
-        yield pool
-        return
-    sec = dask_security(
-        args.scheduler, ca_file=args.tls_ca_file, cert=args.tls_cert, key=args.tls_key
-    )
-    with dask_executor(args.scheduler, security=sec) as ex:
-        yield ex
 
 
 def _describe(values: dict[str, Any]) -> str:
@@ -184,7 +142,7 @@ def _run(args: argparse.Namespace) -> int:
             )
 
     try:
-        with _executor(args, len(points)) as ex:
+        with executor_from_args(args, len(points)) as ex:
             result = run_sweep(
                 case,
                 grid,

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from railcorr.plotting import figure
+from railcorr.plotting import figure, save_figure, scaled_axis, wavelength_axis
 
 if TYPE_CHECKING:
     from railcorr.study.mechanism import MechanismResult
@@ -75,15 +75,17 @@ def plot_mechanism(m: MechanismResult, ax: Any = None) -> Any:
         a.plot([], [], color="black", lw=2.2, label=f"W (γ = {-rm.total.real * scale:+.2f})")
         xs = [p.real for p in pts] + [W.real, 0.0]
         ys = [p.imag for p in pts] + [W.imag, 0.0]
-        span = max(max(xs) - min(xs), max(ys) - min(ys), 1e-3) * 0.15
-        a.set_xlim(min(xs) - span, max(xs) + span)
-        a.set_ylim(min(ys) - span, max(ys) + span)
+        # one span on both axes, so that the equal aspect keeps every arrow in view
+        half = 0.6 * max(max(xs) - min(xs), max(ys) - min(ys), 1e-3)
+        cx, cy = 0.5 * (max(xs) + min(xs)), 0.5 * (max(ys) + min(ys))
+        a.set_xlim(cx - half, cx + half)
+        a.set_ylim(cy - half, cy + half)
         lo = a.get_xlim()[0]
         if lo < 0:
             a.axvspan(lo, 0.0, color="#009E73", alpha=0.08, lw=0)
         a.axhline(0.0, color="0.6", lw=0.6)
         a.axvline(0.0, color="0.6", lw=0.6)
-        a.set_aspect("equal", adjustable="datalim")
+        a.set_aspect("equal", adjustable="box")
         a.set_xlabel("Re W [10⁻⁶ per passage] (< 0: growth)")
         a.set_ylabel("Im W [10⁻⁶ per passage]")
         a.set_title(f"{RAIL_NAMES[rm.rail]}: W ∠{rm.phase_deg():+.0f}°")
@@ -112,10 +114,10 @@ def plot_scan(
     v = np.asarray(speeds_kmh, dtype=float)
     for r in (0, 1):
         c, ls, mk = styles[r]
-        axs[0].plot(v, growth[r] * 1e6, color=c, ls=ls, marker=mk, ms=3, label=RAIL_NAMES[r])
+        axs[0].plot(v, growth[r], color=c, ls=ls, marker=mk, ms=3, label=RAIL_NAMES[r])
         axs[1].plot(v, phase_deg[r], color=c, ls=ls, marker=mk, ms=3, label=RAIL_NAMES[r])
     axs[0].axhline(0.0, color="0.5", lw=0.8)
-    axs[0].set_ylabel("γ [10⁻⁶ per passage]")
+    scaled_axis(axs[0], "y", quantity="γ", unit="per passage", values=growth)
     axs[1].set_ylabel("wear phase [°]")
     axs[1].set_yticks([-180, -90, 0, 90, 180])
     for y in (-90, 90):
@@ -141,30 +143,168 @@ def plot_scan(
 def plot_bars(
     values: Mapping[str, tuple[float, float]],
     *,
-    ylabel: str,
+    quantity: str,
+    unit: str = "",
+    scaled: bool = True,
     title: str = "",
     ax: Any = None,
 ) -> Any:
-    """Grouped bars per named variant, one bar per rail (e.g. γ at the corrugation)."""
+    """Grouped bars per named variant, one bar per rail (e.g. γ at the corrugation, SI values);
+    ``scaled``: the axis labelled "quantity [10⁻⁶ unit]" rather than an offset."""
+    names = list(values)
     if ax is None:
-        fig, grid = figure(1, 1, figsize=(max(6.0, 0.9 * len(values) + 2.0), 4.5))
+        fig, grid = figure(1, 1, figsize=(7.5, max(3.0, 0.42 * len(names) + 1.6)))
         ax = grid[0, 0]
     else:
         fig = ax.figure
-    names = list(values)
-    x = np.arange(len(names))
+    # horizontal bars: the variants' names read along their own lines, never over each other
+    y = np.arange(len(names))[::-1]
     for r, colour in ((0, "#0072B2"), (1, "#D55E00")):
-        ax.bar(
-            x + (r - 0.5) * 0.38,
+        ax.barh(
+            y + (0.5 - r) * 0.38,
             [values[n][r] for n in names],
-            width=0.38,
+            height=0.38,
             color=colour,
             label=RAIL_NAMES[r],
         )
-    ax.axhline(0.0, color="0.4", lw=0.8)
-    ax.set_xticks(x)
-    ax.set_xticklabels(names, rotation=30, ha="right", fontsize=8)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.legend(fontsize=8)
+    ax.axvline(0.0, color="0.4", lw=0.8)
+    ax.set_yticks(y)
+    ax.set_yticklabels(names, fontsize=7)
+    if scaled:
+        scaled_axis(ax, "x", quantity=quantity, unit=unit, values=list(values.values()))
+    else:
+        ax.set_xlabel(f"{quantity} [{unit}]" if unit else quantity)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="best")
     return fig
+
+
+def plot_ensemble(
+    band_centre_m: np.ndarray,
+    mean: np.ndarray,
+    p05: np.ndarray,
+    p95: np.ndarray,
+    *,
+    title: str = "",
+    ax: Any = None,
+) -> Any:
+    """An ensemble's band growth rates against wavelength, both rails (arrays (rail, band)):
+    the mean as a line, p05..p95 as a band; bands whose spread straddles zero are not
+    significant."""
+    if ax is None:
+        fig, grid = figure(2, 1, figsize=(7.0, 6.0), sharex=True)
+        axs = list(grid.ravel())
+        fig.suptitle(title)
+    else:
+        axs = list(ax)
+        fig = axs[0].figure
+    lam = np.asarray(band_centre_m)
+    for r, colour in ((0, "#0072B2"), (1, "#D55E00")):
+        a = axs[r]
+        ok = np.isfinite(mean[r])
+        a.fill_between(
+            lam[ok],
+            p05[r, ok],
+            p95[r, ok],
+            color=colour,
+            alpha=0.25,
+            lw=0,
+            label="p05..p95 over the seeds",
+        )
+        a.plot(lam[ok], mean[r, ok], color=colour, lw=1.2, marker=".", ms=3, label="mean")
+        a.axhline(0.0, color="0.4", lw=0.8)
+        scaled_axis(a, "y", quantity="γ", unit="per passage", values=[p05[r, ok], p95[r, ok]])
+        a.set_title(RAIL_NAMES[r], fontsize=9)
+        a.legend(fontsize=7, loc="best")
+        wavelength_axis(a, label="wavelength λ" if r == 1 else None)
+    return fig
+
+
+def _at_corrugation(rows: Sequence[Mapping[str, Any]], what: str) -> dict[str, Any]:
+    return {
+        r["variant"]: (r["corrugation"][0][what], r["corrugation"][1][what])
+        for r in rows
+        if r.get("corrugation") is not None
+    }
+
+
+def write_study_figures(result: Any, out_dir: Any) -> list[Any]:
+    """Every figure of a :class:`~railcorr.study.paper.StudyResult` in ``out_dir``: per crossing
+    the contrasts and sensitivities (γ and wear phase at the corrugation) and the speed scan;
+    per broadband simulation the ensemble; and the report of each simulation (Figures 8–13)."""
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    from railcorr.report import write_report
+    from railcorr.study.paper import CROSSINGS, SIMULATIONS
+
+    d = Path(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    files: list[Any] = []
+
+    def save(fig: Any, name: str) -> None:
+        files.extend(save_figure(fig, d / name))
+        plt.close(fig)
+
+    tags = {"B-F": "bf", "B-B": "bb", "ISO-142": "iso142", "ISO-198": "iso198"}
+    for sim in CROSSINGS:
+        base = [r for r in result.rows_of("simulations", sim)]
+        for group in ("contrasts", "sensitivities"):
+            rows = base + result.rows_of(group, sim)
+            if len(rows) < 2:
+                continue
+            for what, quantity, unit, scaled in (
+                ("growth_rate", "γ", "per passage", True),
+                ("wear_phase_deg", "wear phase", "°", False),
+            ):
+                vals = _at_corrugation(rows, what)
+                if vals:
+                    fig = plot_bars(
+                        vals, quantity=quantity, unit=unit, scaled=scaled, title=f"{sim}: {group}"
+                    )
+                    save(fig, f"{tags[sim]}_{group}_{what}.png")
+        scan = sorted(
+            (r for r in result.rows_of("scans", sim) if r.get("corrugation") is not None),
+            key=lambda r: r["speed_kmh"],
+        )
+        if len(scan) >= 2:
+            v = [r["speed_kmh"] for r in scan]
+            g = np.array([[r["corrugation"][k]["growth_rate"] for r in scan] for k in (0, 1)])
+            p = np.array([[r["corrugation"][k]["wear_phase_deg"] for r in scan] for k in (0, 1)])
+            crossing = float(base[0]["speed_kmh"]) if base else None
+            fig = plot_scan(v, g, p, crossing_kmh=crossing, title=f"{sim}: speed scan")
+            save(fig, f"{tags[sim]}_scan.png")
+    for sim in ("ISO-142", "ISO-198"):
+        from railcorr.growth import GrowthResult
+
+        members = sorted(
+            {
+                r["run_file"]
+                for r in result.rows
+                if r["simulation"] == sim
+                and r["status"] == "ok"
+                and r["group"] in ("simulations", "ensembles")
+                and not set(r["values"]) - {"irregularity.seed"}
+            }
+        )
+        if len(members) >= 2:
+            runs = [GrowthResult.load(m) for m in members]
+            gr = np.stack([g.growth_rate for g in runs])
+            with np.errstate(all="ignore"):
+                mean = np.nanmean(gr, axis=0)
+                p05, p95 = np.nanpercentile(gr, [5, 95], axis=0)
+            fig = plot_ensemble(
+                runs[0].band_centre_m,
+                mean,
+                p05,
+                p95,
+                title=f"{sim}: growth rate over {len(runs)} seeds",
+            )
+            save(fig, f"{tags[sim]}_ensemble.png")
+    for sim in SIMULATIONS:
+        for r in result.rows_of("simulations", sim):
+            if r["status"] == "ok":
+                write_report(r["run_file"], d / f"report-{tags[sim]}")
+                files.append(d / f"report-{tags[sim]}")
+    return files

@@ -17,6 +17,7 @@ verdict, "reproduced" or "differs", by criteria stated here and in docs/paper.md
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -253,20 +254,30 @@ class Ensemble:
     growth_rate: FloatArray
     band_centre_m: FloatArray
 
+    # bands without roughness are NaN in every seed: their statistics are NaN, silently
     @property
     def mean(self) -> FloatArray:
-        return np.asarray(np.nanmean(self.growth_rate, axis=0))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.asarray(np.nanmean(self.growth_rate, axis=0))
 
     @property
     def p05(self) -> FloatArray:
-        return np.asarray(np.nanpercentile(self.growth_rate, 5, axis=0))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.asarray(np.nanpercentile(self.growth_rate, 5, axis=0))
 
     @property
     def p95(self) -> FloatArray:
-        return np.asarray(np.nanpercentile(self.growth_rate, 95, axis=0))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.asarray(np.nanpercentile(self.growth_rate, 95, axis=0))
 
     @property
     def significant(self) -> NDArray[np.bool_]:
+        """p05 and p95 of one sign; nowhere with a single seed (no spread to judge by)."""
+        if self.growth_rate.shape[0] < 2:
+            return np.zeros(self.mean.shape, dtype=bool)
         return np.asarray(np.sign(self.p05) == np.sign(self.p95))
 
 

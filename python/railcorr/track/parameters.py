@@ -140,10 +140,10 @@ class TrackParameters:
             "railpad_stiffness_N_m",
             "ballast_stiffness_N_m",
             "rail_mode_cutoff_Hz",
-            "rail_head_height_m",
         ):
             object.__setattr__(self, name, v.positive(f"{s}.{name}", getattr(self, name)))
-        for name in ("railpad_damping_Ns_m", "ballast_damping_Ns_m"):
+        # 0 puts the running surface on the neutral axis: no creepage from the section's rotation
+        for name in ("railpad_damping_Ns_m", "ballast_damping_Ns_m", "rail_head_height_m"):
             object.__setattr__(self, name, v.non_negative(f"{s}.{name}", getattr(self, name)))
         object.__setattr__(
             self,

@@ -1,0 +1,211 @@
+"""The paper's study (railcorr.study.paper, ``railcorr study paper``; docs/paper.md)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from railcorr.case import Case
+from railcorr.errors import ConfigError
+from railcorr.study import paper
+from railcorr.study.mechanism import PARTS
+from railcorr.study.paper import (
+    MECHANISM_MODELS,
+    SCAN_RANGES_KMH,
+    SIMULATIONS,
+    StudyPlan,
+    growth_speed_bands,
+    paper_case,
+    plan_runs,
+    run_mechanism,
+    run_study,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_packaged_cases_are_the_examples() -> None:
+    """``railcorr study paper`` runs the files a user reads in examples/paper/, byte for byte."""
+    for name in SIMULATIONS.values():
+        packaged = ROOT / "python" / "railcorr" / "data" / "paper" / name
+        assert packaged.read_bytes() == (ROOT / "examples" / "paper" / name).read_bytes(), name
+
+
+def test_the_paper_cases_are_table_4() -> None:
+    bf, bb = paper_case("B-F"), paper_case("B-B")
+    assert bf.vehicle.speed_kmh == 142.0 and bb.vehicle.speed_kmh == 198.0
+    assert abs(bf.irregularity.wavelength_m - 0.110) < 1e-3
+    assert abs(bb.irregularity.wavelength_m - 0.156) < 1e-3
+    for c in (bf, bb, paper_case("ISO-142"), paper_case("ISO-198")):
+        assert c.track.length_m == pytest.approx(36.0)
+        assert c.contact.model == "kalker" and c.vehicle.wheelset == "flexible"
+        assert tuple(c.rails.mean_creepage_x) == (0.002, -0.002)
+    assert paper_case("ISO-198").irregularity.kind == "iso3095"
+    with pytest.raises(ConfigError, match="B-F"):
+        paper_case("B-X")
+
+
+def _diff(a: dict[str, Any], b: dict[str, Any], prefix: str = "") -> set[str]:
+    out: set[str] = set()
+    for k in a.keys() | b.keys():
+        x, y = a.get(k), b.get(k)
+        if isinstance(x, dict) and isinstance(y, dict):
+            out |= _diff(x, y, f"{prefix}{k}.")
+        elif x != y:
+            out.add(prefix + k)
+    return out
+
+
+def test_every_run_is_its_simulation_with_only_the_named_values_replaced() -> None:
+    """A study is not a fit: each run differs from its paper case exactly in the keys it names."""
+    runs = plan_runs(StudyPlan())
+    names = [r.name for r in runs]
+    assert len(names) == len(set(names))
+    bases = {s: paper_case(s).to_dict() for s in SIMULATIONS}
+    for r in runs:
+        doc = r.case.to_dict()
+        changed = _diff(bases[r.simulation], doc)
+        assert changed <= set(r.values), (r.name, changed, r.values)
+        for key, value in r.values.items():
+            section, name = key.split(".")
+            assert doc[section][name] == value, (r.name, key)
+    scans = [r for r in runs if r.group == "scans" and r.simulation == "B-F"]
+    lo, hi = SCAN_RANGES_KMH["B-F"]
+    assert [r.case.vehicle.speed_kmh for r in scans] == [lo + i for i in range(int(hi - lo) + 1)]
+    # the scan's 142 km/h point and the ensemble's seed 1 are the simulations themselves
+    by = {r.name: r for r in runs}
+    assert by["scan-bf-142kmh"].point == "sim-bf"
+    assert by["ens-iso198-seed1"].point == "sim-iso198"
+    assert by["scan-bb-198kmh"].point == "sim-bb"
+
+
+def test_a_plan_refuses_what_it_cannot_run() -> None:
+    with pytest.raises(ConfigError, match=r"--only.*unknown group 'speed'"):
+        StudyPlan(groups=("speed",))
+    with pytest.raises(ConfigError, match="--scan-step-kmh"):
+        StudyPlan(scan_step_kmh=0.0)
+    with pytest.raises(ConfigError, match="--seeds"):
+        StudyPlan(seeds=0)
+
+
+def test_growth_speed_bands_end_at_the_interpolated_zero_crossings() -> None:
+    v = [125.0, 130.0, 135.0, 140.0, 145.0, 150.0]
+    g = [-1.0, 1.0, 3.0, -1.0, math.nan, 2.0]
+    # up through zero halfway 125-130, down at 135 + 5·3/4; the NaN splits; the end grows
+    assert growth_speed_bands(v, g) == [(127.5, 138.75), (150.0, 150.0)]
+    assert growth_speed_bands(v[::-1], g[::-1]) == [(127.5, 138.75), (150.0, 150.0)]
+    assert growth_speed_bands(v, [-1.0] * 6) == []
+    assert growth_speed_bands(v, [1.0] * 6) == [(125.0, 150.0)]
+
+
+def _miniature(simulation: str) -> Case:
+    """The paper case on a 3 m track with a rigid wheelset and Hertz/FASTSIM (seconds a run):
+    the study's machinery, not its physics."""
+    doc = Case.from_toml(ROOT / "examples" / "paper" / SIMULATIONS[simulation]).to_dict()
+    doc["track"]["n_bays"] = 5
+    doc["vehicle"]["wheelset"] = "rigid"
+    doc["contact"]["model"] = "hertz-fastsim"
+    doc["contact"]["element_size_m"] = 2e-3
+    doc["run"].update(run_in_m=3.0, passages=1, passages_per_update=1)
+    if doc["irregularity"]["kind"] == "iso3095":
+        doc["irregularity"]["n_per_band"] = 10
+        doc["contact"]["element_size_m"] = 1e-3  # the roughness's shortest band needs it
+    return Case.from_dict(doc)
+
+
+def test_the_study_runs_judges_and_writes_its_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(paper, "paper_case", _miniature)
+    plan = StudyPlan(groups=("simulations",), seeds=1)
+    res = run_study(tmp_path, None, plan=plan)
+    doc = json.loads((tmp_path / "summary.json").read_text())
+    assert [f["finding"] for f in doc["findings"]] == [1, 2, 3, 4, 5, 6]
+    assert {f["verdict"] for f in doc["findings"]} <= {"reproduced", "differs"}
+    rows = {r["name"]: r for r in doc["runs"]}
+    assert set(rows) == {"sim-bf", "sim-bb", "sim-iso142", "sim-iso198"}
+    assert all(r["status"] == "ok" for r in rows.values())
+    # the summary's numbers are the run files' own
+    from railcorr.growth import GrowthResult
+
+    corr = GrowthResult.load(rows["sim-bf"]["run_file"]).corrugation()
+    assert corr is not None
+    assert rows["sim-bf"]["corrugation"][0]["growth_rate"] == corr[0]["growth_rate"]
+    f1 = doc["findings"][0]
+    lo = f1["numbers"]["low_rail"]
+    assert f1["verdict"] == ("reproduced" if f1["numbers"]["signs_as_paper"] else "differs")
+    assert lo["growth_rate"] == corr[0]["growth_rate"]
+    md = (tmp_path / "summary.md").read_text()
+    assert "| 1 |" in md and "sim-bf" in md
+    assert any("reduced plan" in n for n in res.notes)
+    assert (tmp_path / "figures" / "report-bf").is_dir()
+    # resume reuses every finished run (no point is recomputed)
+    stamps = {n: Path(r["run_file"]).stat().st_mtime_ns for n, r in rows.items()}
+    again = run_study(tmp_path, None, plan=plan, resume=True, figures=False)
+    assert {r["name"]: Path(r["run_file"]).stat().st_mtime_ns for r in again.rows} == stamps
+    assert again.to_dict()["runs"] == doc["runs"]
+    # collect: a larger plan summarised from what is finished, nothing new run
+    files = sorted((tmp_path / "points").iterdir())
+    part = run_study(
+        tmp_path,
+        None,
+        plan=StudyPlan(groups=("simulations", "scans")),
+        collect=True,
+        figures=False,
+    )
+    assert sorted((tmp_path / "points").iterdir()) == files
+    status = {r["name"]: r["status"] for r in part.rows}
+    assert status["sim-bf"] == "ok" and status["scan-bf-142kmh"] == "ok"  # the same point
+    assert status["scan-bf-125kmh"] == "not run"
+    assert any("collected only" in n for n in part.notes)
+    assert "not run" in (tmp_path / "summary.md").read_text()
+
+
+@pytest.mark.slow
+def test_the_study_mechanism_group(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The mechanism of each crossing under both contact models (four Python-loop passages):
+    its parts sum to W, and a resumed study reads it back."""
+    monkeypatch.setattr(paper, "paper_case", _miniature)
+    out = run_mechanism(tmp_path)
+    assert set(out) == {f"{s}, {m}" for s in ("B-F", "B-B") for m in MECHANISM_MODELS}
+    for m in out.values():
+        for rm in m["rails"]:
+            total = complex(rm["total"]["re"], rm["total"]["im"])
+            parts = sum(complex(rm[p]["re"], rm[p]["im"]) for p in PARTS)
+            assert abs(parts - total) < 1e-9 * abs(total)
+    assert (tmp_path / "b-f-kalker.png").exists() and (tmp_path / "b-f-kalker.svg").exists()
+    assert run_mechanism(tmp_path, resume=True) == out
+
+
+def test_the_command_collects_and_refuses_by_flag(tmp_path: Path, capsys: Any) -> None:
+    """``railcorr study paper``: --collect on a fresh folder runs nothing and says so in its
+    summary; a bad group is refused naming --only (exit 2)."""
+    from railcorr.cli import main
+
+    out = tmp_path / "study"
+    assert (
+        main(
+            [
+                "study",
+                "paper",
+                "--out",
+                str(out),
+                "--collect",
+                "--only",
+                "simulations",
+                "--no-progress",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    doc = json.loads(capsys.readouterr().out)
+    assert {r["status"] for r in doc["runs"]} == {"not run"}
+    assert doc["findings"] == [] and any("finding 1 not judged" in n for n in doc["notes"])
+    assert not (out / "points").exists() or not any((out / "points").iterdir())
+    assert main(["study", "paper", "--out", str(out), "--only", "speeds"]) == 2
+    assert "--only" in capsys.readouterr().err
