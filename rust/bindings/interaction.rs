@@ -22,7 +22,7 @@ use crate::interaction::newmark::Newmark;
 use crate::interaction::passage::{
     ContactModel, KalkerState, Mapper, Passage, PassageSetup, RailSide, RECORDED,
 };
-use crate::interaction::track::{Correction, TrackMapsData};
+use crate::interaction::track::{Correction, TrackLoop, TrackMapsData, TrackPrediction};
 use crate::interaction::wear::{GridToRail, LatticeToRail, RailWear};
 use crate::interaction::wheelset::WheelsetData;
 
@@ -275,6 +275,106 @@ fn side_of(
     }
 }
 
+/// A propagator by blocks from `<prefix>_sizes`, `<prefix>_P`, `<prefix>_S_inv`
+/// (`BlockPropagator.flat`).
+fn newmark_of(py: Python<'_>, d: &Bound<'_, PyDict>, prefix: &str, dt: f64) -> PyResult<Newmark> {
+    let sizes = uvec_of(py, d, &format!("{prefix}_sizes"))?;
+    let p = vec_of(py, d, &format!("{prefix}_P"))?;
+    let s_inv = vec_of(py, d, &format!("{prefix}_S_inv"))?;
+    Ok(Newmark::new(&format!("{prefix}_P"), &sizes, dt, p, s_inv)?)
+}
+
+/// The track of the loop from the set-up dict (`compiled._track_setup`), at rest in `d`.
+fn track_of(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<TrackLoop> {
+    let dt = f64_of(py, d, "dt_s")?;
+    let nm = newmark_of(py, d, "track", dt)?;
+    let correction = if item(py, d, "static_correction")?.extract::<bool>()? {
+        Some(Correction {
+            sleeper_x: vec_of(py, d, "sleeper_x")?,
+            r_grid: vec_of(py, d, "r_grid")?,
+            r_table: vec_of(py, d, "r_table")?,
+            pad_a: mat_of(py, d, "pad_a")?,
+            basis_t: mat_of(py, d, "basis_t")?,
+            phi_ptr: uvec_of(py, d, "phi_ptr")?,
+            phi_col: uvec_of(py, d, "phi_col")?,
+            phi_val: vec_of(py, d, "phi_val")?,
+            kp: f64_of(py, d, "kp")?,
+            cp: f64_of(py, d, "cp")?,
+            r0: f64_of(py, d, "r0")?,
+        })
+    } else {
+        None
+    };
+    let maps = TrackMapsData {
+        n_dof: nm.n,
+        length: f64_of(py, d, "length_m")?,
+        k_rad: vec_of(py, d, "k_rad")?,
+        phase: vec_of(py, d, "phase")?,
+        w_amp: vec_of(py, d, "W")?,
+        psi_amp: vec_of(py, d, "Psi")?,
+        position: uvec_of(py, d, "position")?,
+        c_psi: f64_of(py, d, "c_psi")?,
+        correction,
+    };
+    Ok(TrackLoop::new(nm, maps, vec_of(py, d, "d")?)?)
+}
+
+/// The track's part of the passage loop alone (`TrackDynamics.blocks` stepped as the compiled
+/// loop steps it), for checks against the Python loop's dense step: per step `predict(x)`,
+/// then `correct(n0, n1)` with the normal forces on the rails.
+#[pyclass(module = "railcorr._core")]
+pub struct TrackStepper {
+    inner: TrackLoop,
+    pending: Option<TrackPrediction>,
+}
+
+#[pymethods]
+impl TrackStepper {
+    /// From the set-up dict of `railcorr.interaction.compiled.track_setup` (with the start "d").
+    #[new]
+    fn new(py: Python<'_>, setup: &Bound<'_, PyDict>) -> PyResult<Self> {
+        Ok(TrackStepper {
+            inner: track_of(py, setup)?,
+            pending: None,
+        })
+    }
+
+    /// The step's prediction with both contacts at x (m): (w*, ψ̇*, C_t, C_ψ) by rail.
+    #[allow(clippy::type_complexity)]
+    fn predict(&mut self, x_m: f64) -> ([f64; 2], [f64; 2], [[f64; 2]; 2], [[f64; 2]; 2]) {
+        let p = self.inner.predict(x_m);
+        self.pending = Some(p);
+        (p.w_star, p.psid_star, p.ct, p.cpsi)
+    }
+
+    /// The step corrected with the normal forces (N) on rails 0 and 1: (w, ψ̇) by rail.
+    fn correct(&mut self, py: Python<'_>, n0: f64, n1: f64) -> PyResult<([f64; 2], [f64; 2])> {
+        let p = self
+            .pending
+            .take()
+            .ok_or_else(|| err(py, "correct", "predict(x) first"))?;
+        Ok(self.inner.correct([n0, n1], &p))
+    }
+
+    /// (d, v, a) in the internal coordinates (`TrackBlocks.from_internal` maps them back).
+    #[allow(clippy::type_complexity)]
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+    ) {
+        let t = &self.inner;
+        (
+            t.d.clone().into_pyarray(py),
+            t.v.clone().into_pyarray(py),
+            t.a.clone().into_pyarray(py),
+        )
+    }
+}
+
 /// The kernel and the stepper of a borrowed `TransientStepper` (disjoint fields).
 fn split<'a>(g: &'a mut Option<PyRefMut<'_, TransientStepper>>) -> KalkerState<'a> {
     g.as_deref_mut().map(|t| (&t.kernel, &mut t.stepper))
@@ -294,35 +394,8 @@ impl PassageLoop {
         let ke = PyErr::from;
         let d = setup;
         let dt = f64_of(py, d, "dt_s")?;
-        let tp = mat_of(py, d, "track_P")?;
-        let track = Newmark::new("track_P", tp.rows, dt, tp.data).map_err(ke)?;
-        let wp = mat_of(py, d, "ws_P")?;
-        let ws_nm = Newmark::new("ws_P", wp.rows, dt, wp.data).map_err(ke)?;
-        let correction = if item(py, d, "static_correction")?.extract::<bool>()? {
-            Some(Correction {
-                sleeper_x: vec_of(py, d, "sleeper_x")?,
-                r_grid: vec_of(py, d, "r_grid")?,
-                r_table: vec_of(py, d, "r_table")?,
-                pad_a: mat_of(py, d, "pad_a")?,
-                rel: [mat_of(py, d, "rel_0")?, mat_of(py, d, "rel_1")?],
-                kp: f64_of(py, d, "kp")?,
-                cp: f64_of(py, d, "cp")?,
-                r0: f64_of(py, d, "r0")?,
-            })
-        } else {
-            None
-        };
-        let maps = TrackMapsData {
-            n_dof: track.n,
-            length: f64_of(py, d, "length_m")?,
-            k_rad: vec_of(py, d, "k_rad")?,
-            phase: vec_of(py, d, "phase")?,
-            w_amp: vec_of(py, d, "W")?,
-            psi_amp: vec_of(py, d, "Psi")?,
-            ub: [mat_of(py, d, "U_basis_0")?, mat_of(py, d, "U_basis_1")?],
-            c_psi: f64_of(py, d, "c_psi")?,
-            correction,
-        };
+        let track = track_of(py, d)?;
+        let ws_nm = newmark_of(py, d, "ws", dt)?;
         let wheelset = WheelsetData {
             nm: ws_nm,
             q_const: vec_of(py, d, "q_const")?,
@@ -334,14 +407,8 @@ impl PassageLoop {
         let f6: [f64; 6] = vec_of(py, d, "F6")?
             .try_into()
             .map_err(|_| err(py, "F6", "must have 6 entries"))?;
-        let track_p2 = match d.get_item("track_P2")? {
-            Some(v) if !v.is_none() => Some(mat_of(py, d, "track_P2")?),
-            _ => None,
-        };
         let s = PassageSetup {
             track,
-            track_p2,
-            maps,
             wheelset,
             dx: f64_of(py, d, "dx_m")?,
             length: f64_of(py, d, "length_m")?,
@@ -356,7 +423,6 @@ impl PassageLoop {
             spin: pair_of(py, d, "spin_per_m")?,
             head_height: f64_of(py, d, "rail_head_height_m")?,
             wear: item(py, d, "wear")?.extract::<bool>()?,
-            d: vec_of(py, d, "d")?,
             q: vec_of(py, d, "q")?,
             qd: vec_of(py, d, "qd")?,
             qdd: vec_of(py, d, "qdd")?,

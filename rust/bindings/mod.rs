@@ -26,5 +26,6 @@ fn core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(contact::archard_wear, m)?)?;
     m.add_class::<track::TrackOperator>()?;
     m.add_class::<interaction::PassageLoop>()?;
+    m.add_class::<interaction::TrackStepper>()?;
     Ok(())
 }

@@ -1,65 +1,115 @@
-//! The trapezoidal rule (Newmark γ = ½, β = ¼) with its dense propagator
-//! (`python/railcorr/interaction/newmark.py`):
+//! The trapezoidal rule (Newmark γ = ½, β = ¼) by blocks (`python/railcorr/interaction/
+//! newmark.py`, `block_propagator`):
 //!
 //! x*_{n+1} = P [x_n; v_n; a_n] with P = S⁻¹ [4/Δt² M + 2/Δt C, 4/Δt M + C, M],
 //! S = K + 2/Δt C + 4/Δt² M; x_{n+1} = x* + S⁻¹ f_{n+1};
 //! v_{n+1} = 2/Δt (x_{n+1} − x_n) − v_n, a_{n+1} = 4/Δt² (x_{n+1} − x_n) − 4/Δt v_n − a_n.
 //!
-//! P comes from the Python side (the same matrix the Python loop multiplies by), so the two
-//! engines differ only by the order of the additions.
-use super::dense::Dense;
+//! In a basis where M, C and K are block diagonal (the coordinates numbered so that each block
+//! is a consecutive run), P and S⁻¹ are too: a step is one small dense product per block. The
+//! blocks' P_b and S_b⁻¹ come from the Python side (the dense `Newmark`'s construction on each
+//! block), so the two engines differ only by round-off; a system without structure is one
+//! block.
 use crate::error::{KernelError, Result};
 
 #[derive(Debug, Clone)]
 pub struct Newmark {
     pub n: usize,
     pub dt: f64,
-    /// n × 3n, row-major.
-    pub p: Dense,
+    /// First coordinate of each block, and n at the end (n_blocks + 1 entries).
+    starts: Vec<usize>,
+    /// Offsets of each block's P_b (n_b × 3n_b) in `p` and of its S_b⁻¹ (n_b × n_b) in
+    /// `s_inv`, row-major (n_blocks + 1 entries each).
+    p_at: Vec<usize>,
+    s_at: Vec<usize>,
+    p: Vec<f64>,
+    s_inv: Vec<f64>,
     buf: Vec<f64>,
 }
 
 impl Newmark {
-    /// The propagator `p` (n × 3n row-major) of a step `dt` (s).
-    pub fn new(field: &str, n: usize, dt: f64, p: Vec<f64>) -> Result<Self> {
+    /// The propagator of blocks of `sizes` (Σ = n) for a step `dt` (s): `p` holds every block's
+    /// P_b and `s_inv` its S_b⁻¹, row-major, concatenated in block order; `field` names them
+    /// in an error.
+    pub fn new(
+        field: &str,
+        sizes: &[usize],
+        dt: f64,
+        p: Vec<f64>,
+        s_inv: Vec<f64>,
+    ) -> Result<Self> {
         crate::error::check_positive("dt_s", dt)?;
-        if p.len() != 3 * n * n {
+        if sizes.contains(&0) {
+            return Err(KernelError::config(field, "a block of size 0"));
+        }
+        let (mut starts, mut p_at, mut s_at) = (vec![0], vec![0], vec![0]);
+        for &nb in sizes {
+            starts.push(starts.last().unwrap() + nb);
+            p_at.push(p_at.last().unwrap() + 3 * nb * nb);
+            s_at.push(s_at.last().unwrap() + nb * nb);
+        }
+        let n = *starts.last().unwrap();
+        if p.len() != *p_at.last().unwrap() || s_inv.len() != *s_at.last().unwrap() {
             return Err(KernelError::config(
                 field,
-                format!("expected {n} x {} entries, got {}", 3 * n, p.len()),
+                format!(
+                    "blocks of {n} coordinates need {} entries of P and {} of S⁻¹, got {} and {}",
+                    p_at.last().unwrap(),
+                    s_at.last().unwrap(),
+                    p.len(),
+                    s_inv.len()
+                ),
             ));
         }
-        if p.iter().any(|v| !v.is_finite()) {
+        if p.iter().chain(&s_inv).any(|v| !v.is_finite()) {
             return Err(KernelError::config(field, "must be finite"));
         }
+        let widest = sizes.iter().max().copied().unwrap_or(0);
         Ok(Newmark {
             n,
             dt,
-            p: Dense::new(n, 3 * n, p),
-            buf: vec![0.0; 3 * n],
+            starts,
+            p_at,
+            s_at,
+            p,
+            s_inv,
+            buf: vec![0.0; 3 * widest],
         })
+    }
+
+    /// One dense block: P (n × 3n) and S⁻¹ (n × n), row-major.
+    pub fn dense(field: &str, n: usize, dt: f64, p: Vec<f64>, s_inv: Vec<f64>) -> Result<Self> {
+        Newmark::new(field, &[n], dt, p, s_inv)
+    }
+
+    pub fn n_blocks(&self) -> usize {
+        self.starts.len() - 1
     }
 
     /// x*: the new displacements without the new step's force.
     pub fn predict(&mut self, x: &[f64], v: &[f64], a: &[f64], out: &mut [f64]) {
-        let n = self.n;
-        self.buf[..n].copy_from_slice(x);
-        self.buf[n..2 * n].copy_from_slice(v);
-        self.buf[2 * n..].copy_from_slice(a);
-        self.p.mul_vec(&self.buf, out);
+        for b in 0..self.n_blocks() {
+            let (lo, hi) = (self.starts[b], self.starts[b + 1]);
+            let nb = hi - lo;
+            let buf = &mut self.buf[..3 * nb];
+            buf[..nb].copy_from_slice(&x[lo..hi]);
+            buf[nb..2 * nb].copy_from_slice(&v[lo..hi]);
+            buf[2 * nb..].copy_from_slice(&a[lo..hi]);
+            let pb = &self.p[self.p_at[b]..self.p_at[b + 1]];
+            for (o, row) in out[lo..hi].iter_mut().zip(pb.chunks_exact(3 * nb)) {
+                *o = dot(row, buf);
+            }
+        }
     }
 
-    /// The same prediction without the acceleration, for a state that satisfies the equation
-    /// of motion (every state after a step does, to round-off):
-    /// x* = P₂ [x; v] + S⁻¹ f_n with P₂ = S⁻¹ [4/Δt² M + 2/Δt C − K, 4/Δt M] (n × 2n row-major)
-    /// and S⁻¹ f_n the last step's force response. Two thirds of P's memory traffic.
-    pub fn predict_xv(&mut self, p2: &Dense, x: &[f64], v: &[f64], resp: &[f64], out: &mut [f64]) {
-        let n = self.n;
-        self.buf[..n].copy_from_slice(x);
-        self.buf[n..2 * n].copy_from_slice(v);
-        p2.mul_vec(&self.buf[..2 * n], out);
-        for (o, r) in out.iter_mut().zip(resp) {
-            *o += r;
+    /// out = S⁻¹ f: the new displacements per unit of the force vector f.
+    pub fn solve(&self, f: &[f64], out: &mut [f64]) {
+        for b in 0..self.n_blocks() {
+            let (lo, hi) = (self.starts[b], self.starts[b + 1]);
+            let sb = &self.s_inv[self.s_at[b]..self.s_at[b + 1]];
+            for (o, row) in out[lo..hi].iter_mut().zip(sb.chunks_exact(hi - lo)) {
+                *o = dot(row, &f[lo..hi]);
+            }
         }
     }
 
@@ -75,6 +125,12 @@ impl Newmark {
             a[q] = c4 * dx - c4v * vq - a[q];
         }
     }
+}
+
+/// Σ a_k b_k in order (the blocks are short: a few to a few tens of entries).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]
@@ -113,17 +169,22 @@ pub(crate) mod tests {
         (p, s_inv)
     }
 
+    /// The dense propagator of M, C, K (n × n row-major).
+    pub(crate) fn dense(n: usize, m: &[f64], c: &[f64], k: &[f64], dt: f64) -> Newmark {
+        let (p, s_inv) = propagator(n, m, c, k, dt);
+        Newmark::dense("P", n, dt, p, s_inv).unwrap()
+    }
+
     #[test]
     fn two_dof_free_vibration_is_the_closed_form_trapezoidal_recursion() {
         // Two masses on springs, undamped: in each mode the trapezoidal rule is the Cayley
         // transform of the oscillator, a rotation by θ with tan(θ/2) = ωΔt/2, so from rest at
         // x0 in mode i, x_n = φ_i cos(n θ_i) exactly (v_n = −ω_i φ_i sin(n θ_i)).
-        let (m1, m2, k1, k2) = (2.0, 1.0, 300.0, 200.0);
+        let (m1, m2, k1, k2): (f64, f64, f64, f64) = (2.0, 1.0, 300.0, 200.0);
         let m = [m1, 0.0, 0.0, m2];
         let k = [k1 + k2, -k2, -k2, k2];
         let c = [0.0; 4];
         let dt = 0.013;
-        let (p, _) = propagator(2, &m, &c, &k, dt);
         // generalised eigenproblem K φ = ω² M φ
         let (a, b, cc) = (
             m1 * m2,
@@ -135,7 +196,7 @@ pub(crate) mod tests {
             let phi = [1.0, (k1 + k2 - w2 * m1) / k2];
             let w = w2.sqrt();
             let theta = 2.0 * (w * dt / 2.0).atan();
-            let mut nm = Newmark::new("P", 2, dt, p.clone()).unwrap();
+            let mut nm = dense(2, &m, &c, &k, dt);
             let mut x = phi.to_vec();
             let mut v = vec![0.0; 2];
             // consistent start: M a = −K x
@@ -165,13 +226,10 @@ pub(crate) mod tests {
         let k = [500.0, -200.0, -200.0, 200.0];
         let c = [3.0, -1.0, -1.0, 2.0];
         let dt = 0.01;
-        let (p, s_inv) = propagator(2, &m, &c, &k, dt);
+        let mut nm = dense(2, &m, &c, &k, dt);
         let f = [1.0, 2.0];
-        let resp = [
-            s_inv[0] * f[0] + s_inv[1] * f[1],
-            s_inv[2] * f[0] + s_inv[3] * f[1],
-        ];
-        let mut nm = Newmark::new("P", 2, dt, p).unwrap();
+        let mut resp = [0.0; 2];
+        nm.solve(&f, &mut resp);
         let (mut x, mut v, mut a) = (vec![0.0; 2], vec![0.0; 2], vec![f[0] / 2.0, f[1]]);
         let mut xn = vec![0.0; 2];
         for _ in 0..20000 {
@@ -192,53 +250,64 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn the_prediction_without_the_acceleration_is_the_same_after_a_step() {
-        // Damped 2-DOF under a varying force: from the second step on, x* = P₂[x; v] + S⁻¹f_n
-        // equals P[x; v; a] (the trapezoidal state satisfies M a + C v + K x = f exactly).
-        let (m, k, c) = (
+    fn blocks_step_as_the_dense_propagator_of_the_whole() {
+        // A 2-DOF system and an uncoupled 1-DOF one: by blocks (2 + 1, numbered in that order)
+        // and as one dense 3-DOF system, the same states step after step.
+        let (m2, c2, k2) = (
             [2.0, 0.0, 0.0, 1.0],
-            [500.0, -200.0, -200.0, 200.0],
             [3.0, -1.0, -1.0, 2.0],
+            [500.0, -200.0, -200.0, 200.0],
         );
-        let dt = 0.01;
-        let (p, s_inv) = propagator(2, &m, &c, &k, dt);
-        // P₂ = P_x − S⁻¹K and P_v − S⁻¹C (S⁻¹(A_x − K), S⁻¹(A_v − C))
-        let mut p2 = vec![0.0; 8];
+        let (m1, c1, k1) = (0.5, 0.2, 80.0);
+        let mut m3 = [0.0; 9];
+        let mut c3 = [0.0; 9];
+        let mut k3 = [0.0; 9];
         for i in 0..2 {
             for j in 0..2 {
-                let sk: f64 = (0..2).map(|l| s_inv[i * 2 + l] * k[l * 2 + j]).sum();
-                let sc: f64 = (0..2).map(|l| s_inv[i * 2 + l] * c[l * 2 + j]).sum();
-                p2[i * 4 + j] = p[i * 6 + j] - sk;
-                p2[i * 4 + 2 + j] = p[i * 6 + 2 + j] - sc;
+                m3[i * 3 + j] = m2[i * 2 + j];
+                c3[i * 3 + j] = c2[i * 2 + j];
+                k3[i * 3 + j] = k2[i * 2 + j];
             }
         }
-        let p2 = Dense::new(2, 4, p2);
-        let mut nm = Newmark::new("P", 2, dt, p).unwrap();
-        let (mut x, mut v, mut a) = (vec![1e-3, -2e-3], vec![0.1, 0.0], vec![0.0; 2]);
-        let (mut xs, mut xs2, mut resp) = (vec![0.0; 2], vec![0.0; 2], vec![0.0; 2]);
-        for step in 0..200 {
+        (m3[8], c3[8], k3[8]) = (m1, c1, k1);
+        let dt = 0.01;
+        let mut whole = dense(3, &m3, &c3, &k3, dt);
+        let (pa, sa) = propagator(2, &m2, &c2, &k2, dt);
+        let (pb, sb) = propagator(1, &[m1], &[c1], &[k1], dt);
+        let mut blocks =
+            Newmark::new("P", &[2, 1], dt, [pa, pb].concat(), [sa, sb].concat()).unwrap();
+        assert_eq!(blocks.n_blocks(), 2);
+        let mut st = [vec![1e-3, -2e-3, 5e-4], vec![0.0; 3], vec![0.0; 3]];
+        let mut sd = st.clone();
+        let (mut xs, mut xd, mut r1, mut r2) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 3], [0.0; 3]);
+        for step in 0..300 {
             let t = step as f64 * dt;
-            let f = [(7.0 * t).sin(), 2.0 * (3.0 * t).cos()];
-            nm.predict(&x, &v, &a, &mut xs);
-            if step > 0 {
-                nm.predict_xv(&p2, &x, &v, &resp, &mut xs2);
-                for q in 0..2 {
-                    assert!((xs2[q] - xs[q]).abs() < 1e-14, "step {step}");
-                }
+            let f = [(7.0 * t).sin(), 2.0 * (3.0 * t).cos(), -(5.0 * t).sin()];
+            blocks.predict(&st[0], &st[1], &st[2], &mut xs);
+            whole.predict(&sd[0], &sd[1], &sd[2], &mut xd);
+            blocks.solve(&f, &mut r1);
+            whole.solve(&f, &mut r2);
+            for q in 0..3 {
+                xs[q] += r1[q];
+                xd[q] += r2[q];
             }
-            for q in 0..2 {
-                resp[q] = s_inv[q * 2] * f[0] + s_inv[q * 2 + 1] * f[1];
-                xs[q] += resp[q];
-            }
-            nm.finish(&xs, &x, &mut v, &mut a);
+            let [x, v, a] = &mut st;
+            blocks.finish(&xs, x, v, a);
             x.copy_from_slice(&xs);
+            let [x, v, a] = &mut sd;
+            whole.finish(&xd, x, v, a);
+            x.copy_from_slice(&xd);
+            for q in 0..3 {
+                assert!((st[0][q] - sd[0][q]).abs() <= 1e-14 * (1e-3 + sd[0][q].abs()));
+            }
         }
     }
 
     #[test]
     fn a_propagator_of_the_wrong_size_is_refused() {
-        let e = Newmark::new("track.P", 2, 0.01, vec![0.0; 11]).unwrap_err();
+        let e = Newmark::dense("track.P", 2, 0.01, vec![0.0; 11], vec![0.0; 4]).unwrap_err();
         assert_eq!(e.field(), Some("track.P"));
-        assert!(Newmark::new("P", 1, 0.01, vec![f64::NAN, 0.0, 0.0]).is_err());
+        assert!(Newmark::dense("P", 1, 0.01, vec![f64::NAN, 0.0, 0.0], vec![1.0]).is_err());
+        assert!(Newmark::new("P", &[1, 0], 0.01, vec![0.0; 3], vec![0.0]).is_err());
     }
 }

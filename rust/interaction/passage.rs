@@ -12,11 +12,10 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use super::dense::{dot, Dense};
+use super::dense::dot;
 use super::fastsim::{HertzFastsimWheel, Outcome};
 use super::kalker::KalkerWheel;
-use super::newmark::Newmark;
-use super::track::{pymod, ContactMaps, TrackMapsData};
+use super::track::{pymod, TrackLoop, TrackPrediction};
 use super::wear::{GridToRail, LatticeToRail, RailWear};
 use super::wheelset::WheelsetData;
 use crate::contact::{Kernel, Stepper};
@@ -159,11 +158,8 @@ fn solve(side: &mut RailSide, kal: &mut KalkerState<'_>, inp: &StepInput) -> Res
 /// Everything of a passage that is fixed, and its start (from the Python static equilibrium).
 #[derive(Debug, Clone)]
 pub struct PassageSetup {
-    pub track: Newmark,
-    /// The track's propagator without the acceleration (n × 2n, [`Newmark::predict_xv`]), used
-    /// from the second step on; None: P throughout.
-    pub track_p2: Option<Dense>,
-    pub maps: TrackMapsData,
+    /// The track with its start (at rest in the static deflection).
+    pub track: TrackLoop,
     pub wheelset: WheelsetData,
     pub dx: f64,
     pub length: f64,
@@ -181,8 +177,7 @@ pub struct PassageSetup {
     /// Compute each recorded step's wear at the contact's points (mapped onto the rail where
     /// the side has a mapper; kept for [`Passage::last`] in any case).
     pub wear: bool,
-    // the start
-    pub d: Vec<f64>,
+    // the start (the wheelset's in its internal order)
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
     pub qdd: Vec<f64>,
@@ -222,58 +217,27 @@ pub struct Passage {
     pub sides: [RailSide; 2],
 }
 
-/// The step's quantities kept from the prediction for the correction.
-#[derive(Debug, Clone, Copy, Default)]
-struct Pending {
-    w_star: [f64; 2],
-    psid_star: [f64; 2],
-    ct: [[f64; 2]; 2],
-    cpsi: [[f64; 2]; 2],
-}
-
 /// Everything of the loop but the rails' sides.
 #[derive(Debug)]
 pub struct Core {
     s: PassageSetup,
     k: usize,
-    vt: Vec<f64>,
-    at: Vec<f64>,
     f: [f64; 6],
     f_old: [f64; 6],
     pub record: Record,
     pub times: StepTimes,
-    pending: Pending,
+    /// The track's prediction of the step, kept for its correction.
+    pending: TrackPrediction,
     last: Option<([StepInput; 2], [Outcome; 2])>,
-    d_star: Vec<f64>,
-    /// The last step's force response S⁻¹ f = Σ_r N_r U_r (for the two-term prediction).
-    resp: Vec<f64>,
-    v_star: Vec<f64>,
     q_star: Vec<f64>,
     q_pred: Vec<f64>,
     tmp_w: Vec<f64>,
-    maps: ContactMaps,
 }
 
 impl Passage {
     pub fn new(s: PassageSetup, sides: [RailSide; 2]) -> Result<Self> {
-        s.maps.validate()?;
         s.wheelset.validate()?;
-        let (nt, nw) = (s.track.n, s.wheelset.nm.n);
-        if s.track_p2
-            .as_ref()
-            .is_some_and(|p| p.rows != nt || p.cols != 2 * nt)
-        {
-            return Err(KernelError::config(
-                "track_P2",
-                format!("expected {nt} x {}", 2 * nt),
-            ));
-        }
-        if s.maps.n_dof != nt || s.d.len() != nt {
-            return Err(KernelError::config(
-                "track",
-                format!("the propagator, the maps and the state disagree on {nt} DOFs"),
-            ));
-        }
+        let nw = s.wheelset.nm.n;
         if [s.q.len(), s.qd.len(), s.qdd.len()]
             .iter()
             .any(|&l| l != nw)
@@ -310,19 +274,13 @@ impl Passage {
             loop_residual: 0.0,
         };
         let core = Core {
-            maps: s.maps.new_maps(),
-            vt: vec![0.0; nt],
-            at: vec![0.0; nt],
             f: s.f6,
             f_old: s.f6,
             k: 0,
             record,
             times: StepTimes::default(),
-            pending: Pending::default(),
+            pending: TrackPrediction::default(),
             last: None,
-            d_star: vec![0.0; nt],
-            resp: vec![0.0; nt],
-            v_star: vec![0.0; nt],
             q_star: vec![0.0; nw],
             q_pred: vec![0.0; nw],
             tmp_w: vec![0.0; nw],
@@ -466,39 +424,11 @@ impl Core {
     /// Step 1 (predictors, maps) and the contacts' inputs of step k.
     fn predict(&mut self, k: usize) -> [StepInput; 2] {
         let s = &mut self.s;
-        let dt = s.track.dt;
+        let dt = s.track.nm.dt;
         let x_c = pymod(s.x0 + k as f64 * s.dx, s.length);
         let ic = (s.ic0 + k * s.nodes_per_step) % s.nx;
         let t0 = Instant::now();
-        match &s.track_p2 {
-            // the first step from the given start, whose acceleration may not be consistent
-            Some(p2) if self.k > 0 => {
-                s.track
-                    .predict_xv(p2, &s.d, &self.vt, &self.resp, &mut self.d_star)
-            }
-            _ => s.track.predict(&s.d, &self.vt, &self.at, &mut self.d_star),
-        }
-        s.maps.maps(x_c, &mut self.maps);
-        let mp = &self.maps;
-        let c2 = 2.0 / dt;
-        for q in 0..self.d_star.len() {
-            self.v_star[q] = c2 * (self.d_star[q] - s.d[q]) - self.vt[q];
-        }
-        let m = s.maps.n_modes();
-        let mut p = Pending::default();
-        for r in 0..2 {
-            p.w_star[r] = dot(&mp.row_d[r], &self.d_star) + dot(&mp.row_v[r], &self.v_star);
-            let blk = r * m..(r + 1) * m;
-            p.psid_star[r] = dot(&mp.psi, &self.v_star[blk.clone()]);
-            for rp in 0..2 {
-                // with Uv = (2/Δt) U: C_t = row_d Uᵀ + row_v Uvᵀ + c_ff I, C_ψ = ψ_row Uvᵀ + c_ψ I
-                p.ct[r][rp] = dot(&mp.row_d[r], &mp.u[rp])
-                    + c2 * dot(&mp.row_v[r], &mp.u[rp])
-                    + if r == rp { mp.c_ff } else { 0.0 };
-                p.cpsi[r][rp] = c2 * dot(&mp.psi, &mp.u[rp][blk.clone()])
-                    + if r == rp { s.maps.c_psi } else { 0.0 };
-            }
-        }
+        let p = s.track.predict(x_c);
         let t1 = Instant::now();
         let ws = &mut s.wheelset;
         ws.predict(&s.q, &s.qd, &s.qdd, &mut self.q_star);
@@ -565,7 +495,7 @@ impl Core {
     fn correct(&mut self, k: usize, inp: &[StepInput; 2], outs: [Outcome; 2]) {
         let t0 = Instant::now();
         let s = &mut self.s;
-        let p = self.pending;
+        let p = &self.pending;
         self.f_old = self.f;
         for (r, o) in outs.iter().enumerate() {
             let i = WHEEL_OF_RAIL[r];
@@ -581,21 +511,7 @@ impl Core {
         let uz = [dot(ws.phi.row(2), &s.q), dot(ws.phi.row(5), &s.q)];
         let t1 = Instant::now();
         let nr = [outs[0].normal_force, outs[1].normal_force];
-        let mp = &self.maps;
-        // d_new = d* + Σ_r N_r U_r (into d_star)
-        for q in 0..self.d_star.len() {
-            self.resp[q] = nr[0] * mp.u[0][q] + nr[1] * mp.u[1][q];
-            self.d_star[q] += self.resp[q];
-        }
-        s.track
-            .finish(&self.d_star, &s.d, &mut self.vt, &mut self.at);
-        std::mem::swap(&mut s.d, &mut self.d_star);
-        let mut w = [0.0; 2];
-        let mut psid_new = [0.0; 2];
-        for r in 0..2 {
-            w[r] = p.w_star[r] + (p.ct[r][0] * nr[0] + p.ct[r][1] * nr[1]);
-            psid_new[r] = p.psid_star[r] + (p.cpsi[r][0] * nr[0] + p.cpsi[r][1] * nr[1]);
-        }
+        let (w, psid_new) = s.track.correct(nr, p);
         let t2 = Instant::now();
         self.times.wheelset += (t1 - t0).as_secs_f64();
         self.times.track += (t2 - t1).as_secs_f64();
@@ -700,7 +616,10 @@ pub fn at_step(e: KernelError, k: usize, x: f64, rail: usize) -> KernelError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::interaction::dense::Dense;
     use crate::interaction::fastsim::{HertzNormal, TransientFastsim};
+    use crate::interaction::newmark::Newmark;
+    use crate::interaction::track::TrackMapsData;
 
     /// A passage that must stay static: a uniform one-mode rail per rail (k = 0: w(x) = 1) on
     /// springs, a rigid wheelset (bounce, roll) at the static equilibrium of 2 × N₀ on a smooth
@@ -709,17 +628,9 @@ mod tests {
         let (dt, dx) = (1e-4, 1e-3);
         let (mt, kt, n0) = (100.0, 1e8, 1e5);
         let s = 1.0 / (kt + 4.0 / (dt * dt) * mt);
-        // P = S⁻¹ [4/Δt² M, 4/Δt M, M] and P₂ = S⁻¹ [4/Δt² M − K, 4/Δt M] on two decoupled DOFs
-        let mut p = vec![0.0; 12];
-        let mut p2 = vec![0.0; 8];
-        for i in 0..2 {
-            p[i * 6 + i] = s * 4.0 / (dt * dt) * mt;
-            p[i * 6 + 2 + i] = s * 4.0 / dt * mt;
-            p[i * 6 + 4 + i] = s * mt;
-            p2[i * 4 + i] = s * (4.0 / (dt * dt) * mt - kt);
-            p2[i * 4 + 2 + i] = s * 4.0 / dt * mt;
-        }
-        let ub = |r: usize| Dense::new(2, 1, if r == 0 { vec![s, 0.0] } else { vec![0.0, s] });
+        // P = S⁻¹ [4/Δt² M, 4/Δt M, M] on two decoupled DOFs: two blocks of one
+        let pb = [s * 4.0 / (dt * dt) * mt, s * 4.0 / dt * mt, s * mt];
+        let track_nm = Newmark::new("P", &[1, 1], dt, [pb, pb].concat(), vec![s, s]).unwrap();
         let maps = TrackMapsData {
             n_dof: 2,
             length: 1.0,
@@ -727,10 +638,11 @@ mod tests {
             phase: vec![0.0],
             w_amp: vec![1.0],
             psi_amp: vec![0.0],
-            ub: [ub(0), ub(1)],
+            position: vec![0, 1],
             c_psi: 0.0,
             correction: None,
         };
+        let track = TrackLoop::new(track_nm, maps, vec![n0 / kt, n0 / kt]).unwrap();
         // rigid wheelset: u = (0, r0 θ, z + y_i θ) at y = ∓0.75 m; S_w = 4/Δt² M
         let (m, j, r0, y) = (1500.0, 400.0, 0.46, [-0.75, 0.75]);
         let mut phi = Dense::zeros(6, 2);
@@ -752,12 +664,8 @@ mod tests {
                 cw.data[a * 6 + b] = (0..2).map(|q| phi.at(a, q) * uw.at(q, b)).sum();
             }
         }
-        let mut pw = vec![0.0; 12];
-        for a in 0..2 {
-            pw[a * 6 + a] = 1.0;
-            pw[a * 6 + 2 + a] = dt;
-            pw[a * 6 + 4 + a] = dt * dt / 4.0;
-        }
+        // S_w = 4/Δt² M: P_w = [I, Δt I, Δt²/4 I] per coordinate, blocks of one
+        let pw = [1.0, dt, dt * dt / 4.0];
         let hertz = HertzNormal {
             a1: 0.00016067617820399692,
             b1: 0.00011434813405617073,
@@ -783,11 +691,9 @@ mod tests {
             RailSide::new(ContactModel::HertzFastsim(w), None, RailWear::new(2, 1000)).unwrap()
         };
         let setup = PassageSetup {
-            track: Newmark::new("P", 2, dt, p).unwrap(),
-            track_p2: Some(Dense::new(2, 4, p2)),
-            maps,
+            track,
             wheelset: WheelsetData {
-                nm: Newmark::new("P_w", 2, dt, pw).unwrap(),
+                nm: Newmark::new("P_w", &[1, 1], dt, [pw, pw].concat(), sw.to_vec()).unwrap(),
                 q_const: vec![sw[0] * (-2.0 * n0), 0.0],
                 uw,
                 cw,
@@ -807,7 +713,6 @@ mod tests {
             spin: [0.0; 2],
             head_height: 0.09,
             wear: true,
-            d: vec![n0 / kt, n0 / kt],
             // both contact points at −δ₀ − w: bounce only
             q: vec![-delta0 - n0 / kt, 0.0],
             qd: vec![0.0; 2],

@@ -1,6 +1,8 @@
 //! The wheelset in the loop (`WheelsetDynamics` with its `Newmark`): M q̈ + C q̇ + K q = f₀ + B F,
 //! advanced by the trapezoidal rule; the contact points' displacements u = Φ q and the convective
-//! velocity ΩΦ_θ q (zero for the rigid model).
+//! velocity ΩΦ_θ q (zero for the rigid model). The coordinates are numbered in the propagator's
+//! internal order (its blocks consecutive; `Passage.ws_blocks`): q_const, the rows of S_w⁻¹ B
+//! and the columns of Φ, ΩΦ_θ come permuted alike.
 use super::dense::Dense;
 use super::newmark::Newmark;
 use crate::error::{KernelError, Result};
@@ -86,7 +88,7 @@ mod tests {
             }
         }
         let mut ws = WheelsetData {
-            nm: Newmark::new("P", 2, dt, p).unwrap(),
+            nm: Newmark::dense("P", 2, dt, p, s_inv.clone()).unwrap(),
             q_const: vec![0.0; 2],
             uw: Dense::new(2, 6, uw),
             cw: Dense::zeros(6, 6),

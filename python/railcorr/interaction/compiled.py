@@ -4,7 +4,10 @@
 default) does the start in Python — the surfaces attached, the contacts pre-rolled, the static
 equilibrium — and hands the loop to Rust: the arrays are taken once per passage from the
 :class:`~railcorr.interaction.passage.Passage` (its ``track_dyn``, ``ws_nm``, ``_Uw``, ``_Cw``,
-``wheels`` and wear mappers: the very matrices the Python loop multiplies by), the Kalker wheels'
+``wheels`` and wear mappers: the very matrices the Python loop multiplies by; the track and the
+wheelset stepped by blocks, :attr:`TrackDynamics.blocks
+<railcorr.interaction.track_dynamics.TrackDynamics.blocks>` and ``Passage.ws_blocks``, the same
+step in another basis), the Kalker wheels'
 compiled ``TransientStepper``\\ s are borrowed with their pre-rolled state, and the loop runs
 with the GIL released, in chunks (for the progress bar). The result is the same
 :class:`~railcorr.interaction.results.PassageResult` as the Python loop's, to round-off
@@ -37,6 +40,7 @@ from railcorr.wear.mapping import GridToRail, LatticeToRail
 
 if TYPE_CHECKING:
     from railcorr.interaction.passage import Passage, StepHook
+    from railcorr.interaction.track_dynamics import TrackDynamics
 
 FloatArray = NDArray[np.float64]
 #: Steps per call into the compiled loop (the progress bar's granularity).
@@ -72,38 +76,40 @@ def auto_threads(passage: Passage) -> bool:
     return (cpus or 1) - os.getloadavg()[0] >= 2.0
 
 
-def _track_setup(passage: Passage) -> dict[str, Any]:
-    td = passage.track_dyn
+def track_setup(td: TrackDynamics, d: FloatArray) -> dict[str, Any]:
+    """The track's part of the compiled loop's set-up (``_core.PassageLoop``,
+    ``_core.TrackStepper``): its step by blocks (:attr:`TrackDynamics.blocks`), the maps' data
+    and the start at rest in the displacements ``d``."""
     corr = bool(td._corr)
-    tr, dt = td.track, passage.dt_s
-    # the propagator without the acceleration (rust/interaction/newmark.rs, predict_xv): a third
-    # less memory traffic per step than P, the loop's largest product
-    p2 = td.nm.S_inv @ np.hstack(
-        [(4.0 / dt**2) * tr.M + (2.0 / dt) * tr.C - tr.K, (4.0 / dt) * tr.M]
-    )
+    blocks = td.blocks
+    sizes, P, S_inv = blocks.propagator.flat()
     out: dict[str, Any] = {
-        "dt_s": passage.dt_s,
-        "track_P": _f(td.nm.P),
-        "track_P2": _f(p2),
+        "dt_s": td.dt_s,
+        "track_sizes": sizes,
+        "track_P": P,
+        "track_S_inv": S_inv,
+        "position": _i(blocks.position),
+        "d": blocks.to_internal(_f(d)),
         "static_correction": corr,
         "k_rad": _f(td._k),
         "phase": _f(td._phase),
         "W": _f(td._W),
         "Psi": _f(td._Psi),
-        "length_m": passage.length_m,
+        "length_m": td.track.length_m,
         # the truncated modes' rotation rate under the load per newton
         "c_psi": float(td.c_psi),
     }
-    for r in (0, 1):
-        out[f"U_basis_{r}"] = _f(np.hstack([td._B[r], td._T[r]]) if corr else td._B[r])
     if corr:
+        ptr, col, val = blocks.phi_hat_csr()
         out.update(
             sleeper_x=_f(td._xs),
             r_grid=_f(td._r_grid),
             r_table=_f(td._r_table),
             pad_a=_f(td._A),
-            rel_0=_f(td._rel[0]),
-            rel_1=_f(td._rel[1]),
+            basis_t=_f(blocks.basis.T),
+            phi_ptr=ptr,
+            phi_col=col,
+            phi_val=val,
             kp=float(td._kp),
             cp=float(td._cp),
             r0=float(td._r0),
@@ -237,14 +243,20 @@ def run_loop(
     case = passage.case
     rails = case.rails
     ws = passage.wheelset
-    setup = _track_setup(passage)
+    setup = track_setup(passage.track_dyn, start["d"])
+    # the wheelset by blocks: its coordinates in the propagator's internal order
+    wb = passage.ws_blocks
+    order = wb.order
+    sizes, P, S_inv = wb.flat()
     setup.update(
-        ws_P=_f(passage.ws_nm.P),
-        q_const=_f(start["q_const"]),
-        Uw=_f(passage._Uw),
+        ws_sizes=sizes,
+        ws_P=P,
+        ws_S_inv=S_inv,
+        q_const=_f(start["q_const"][order]),
+        Uw=_f(passage._Uw[order]),
         Cw=_f(passage._Cw),
-        Phi=_f(ws.Phi),
-        Phi_conv=_f(ws.Phi_conv),
+        Phi=_f(ws.Phi[:, order]),
+        Phi_conv=_f(ws.Phi_conv[:, order]),
         dx_m=passage.dx_m,
         x0=float(x0),
         ic0=int(ic0),
@@ -257,10 +269,9 @@ def run_loop(
         spin_per_m=_f(rails.spin_per_m),
         rail_head_height_m=passage.rail_head_height_m,
         wear=wear or on_step is not None,
-        d=_f(start["d"]),
-        q=_f(start["q"]),
-        qd=_f(start["qd"]),
-        qdd=_f(start["qdd"]),
+        q=_f(start["q"][order]),
+        qd=_f(start["qd"][order]),
+        qdd=_f(start["qdd"][order]),
         F6=_f(start["F6"]),
         psid=_f(start["psid0"]),
     )

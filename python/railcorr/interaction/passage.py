@@ -36,7 +36,7 @@ from railcorr.contact.fastsim import FastsimGrid, HertzNormal, HertzState, Trans
 from railcorr.contact.theory import kalker_coefficients
 from railcorr.errors import ConfigError, ConvergenceError, RailcorrError
 from railcorr.interaction.contacts import ContactOutcome, HertzFastsimWheel, KalkerWheel
-from railcorr.interaction.newmark import Newmark
+from railcorr.interaction.newmark import BlockPropagator, Newmark, block_propagator
 from railcorr.interaction.results import PassageResult
 from railcorr.interaction.track_dynamics import TrackDynamics
 from railcorr.interaction.vehicle import (
@@ -224,6 +224,8 @@ class Passage:
         """Run with the wheelset ``ws`` (e.g. :meth:`WheelsetDynamics.vertical_only`)."""
         self.wheelset = ws
         self.ws_nm = Newmark(ws.M, ws.C, ws.K, self.dt_s)
+        # the same step by blocks, for the compiled loop (the wheelset's harmonics decouple)
+        self.ws_blocks: BlockPropagator = block_propagator(ws.M, ws.C, ws.K, self.dt_s)
         self._Uw = self.ws_nm.response(ws.B)  # (n_w, 6): per unit contact force
         self._Cw = ws.Phi @ self._Uw  # (6, 6): contact displacements per unit contact force
         if hasattr(self, "_n_static"):

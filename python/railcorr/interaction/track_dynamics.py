@@ -8,20 +8,101 @@ truncated modes' quasi-static deflection loading the pads, docs/track.md); the n
 affine in N: d_{n+1} = d* + Σ_r S⁻¹ g_r(x) N_r, and so are the rail's deflection and rotation
 rate at the contact (the compiled ``rail_kinematics``, which also adds the truncated modes'
 R(0) N under the load).
+
+The compiled loop steps the same trapezoidal rule in the basis where the track is block
+diagonal (:class:`TrackBlocks`): the track is invariant under a shift by one bay, so in a real
+Fourier basis of the sleepers each sleeper harmonic couples only to the rail modes of the
+harmonics that alias onto it at the seats — blocks of at most six coordinates at the default
+cut-off instead of one dense 338 × 338 system (docs/interaction.md, "The track's step").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
 
-from railcorr.interaction.newmark import Newmark
+from railcorr.interaction.newmark import BLOCK_TOL, BlockPropagator, Newmark, block_propagator
 from railcorr.track import CyclicTrack
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 _RAILS = np.array([0, 1], dtype=np.int64)
+
+
+def sleeper_fourier_basis(n_sleepers: int) -> FloatArray:
+    """Orthonormal real Fourier basis (columns) of a function of the sleeper index s.
+
+    With θ_p = 2πp(s + ½)/n (the seats at x_s = (s + ½)·spacing): 1/√n; √(2/n) cos θ_p and
+    √(2/n) sin θ_p for p = 1 … ⌈n/2⌉ − 1; for even n the alternating (−1)^s/√n (the cos of
+    p = n/2 vanishes at the seats). A rail mode of harmonic j is, at the seats, a multiple of
+    the column of p = ±j mod n of its own parity: the rail couples to one column per mode.
+    """
+    n = int(n_sleepers)
+    s = np.arange(n) + 0.5
+    cols = [np.full(n, 1.0 / np.sqrt(n))]
+    for p in range(1, (n + 1) // 2):
+        th = 2.0 * np.pi * p * s / n
+        cols += [np.sqrt(2.0 / n) * np.cos(th), np.sqrt(2.0 / n) * np.sin(th)]
+    if n % 2 == 0:
+        cols.append((-1.0) ** np.arange(n) / np.sqrt(n))
+    return np.ascontiguousarray(np.array(cols).T)
+
+
+@dataclass(frozen=True, eq=False)
+class TrackBlocks:
+    """The track's trapezoidal step by blocks, for the compiled loop.
+
+    Coordinates: d̃ = [q₀, q₁, Fᵀu₀, Fᵀu₁] (the rail modes as they are, each rail's seat
+    displacements in the sleeper Fourier basis F, :func:`sleeper_fourier_basis`), numbered in
+    the propagator's internal order: coordinate i of d̃ is internal coordinate ``position[i]``.
+    ``phi_hat`` = FᵀΦ_s (n_s × n_modes), the rail modes at the seats in that basis, with its
+    entries below :data:`~railcorr.interaction.newmark.BLOCK_TOL` of the largest dropped (one
+    per mode: the basis column its harmonic aliases onto).
+    """
+
+    propagator: BlockPropagator
+    basis: FloatArray
+    position: IntArray
+    phi_hat: FloatArray
+
+    @property
+    def n_blocks(self) -> int:
+        return int(self.propagator.sizes.size)
+
+    def _full_basis(self, d: FloatArray, transpose: bool) -> FloatArray:
+        ns = self.basis.shape[0]
+        nq = d.size - 2 * ns
+        out = np.array(d, dtype=np.float64)
+        F = self.basis.T if transpose else self.basis
+        for r in (0, 1):
+            sl = slice(nq + r * ns, nq + (r + 1) * ns)
+            out[sl] = F @ d[sl]
+        return out
+
+    def to_internal(self, d: FloatArray) -> FloatArray:
+        """The internal coordinates of track displacements d (or velocities)."""
+        return np.ascontiguousarray(self._full_basis(d, True)[self.propagator.order])
+
+    def from_internal(self, y: FloatArray) -> FloatArray:
+        """Track displacements d from internal coordinates (inverse of :meth:`to_internal`)."""
+        return self._full_basis(np.asarray(y)[self.position], False)
+
+    def phi_hat_csr(self) -> tuple[IntArray, IntArray, FloatArray]:
+        """FᵀΦ_s by mode (the columns) as CSR: (pointers, basis columns, values)."""
+        ptr, idx, val = [0], [], []
+        for col in self.phi_hat.T:
+            (nz,) = np.nonzero(col)
+            idx.extend(nz.tolist())
+            val.extend(col[nz].tolist())
+            ptr.append(len(idx))
+        return (
+            np.asarray(ptr, dtype=np.int64),
+            np.asarray(idx, dtype=np.int64),
+            np.asarray(val, dtype=np.float64),
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,6 +166,24 @@ class TrackDynamics:
         self._L = track.length_m
         self._ystar = np.empty(2 * self.n)
         self._yunit = np.empty(2 * self.n)
+
+    @cached_property
+    def blocks(self) -> TrackBlocks:
+        """The step by blocks in the sleeper Fourier basis (see :class:`TrackBlocks`)."""
+        lay = self.track.layout
+        ns, nq = lay.n_sleepers, lay.n_q
+        F = sleeper_fourier_basis(ns)
+        Q = np.eye(self.n)
+        for r in (0, 1):
+            sl = slice(nq + r * ns, nq + (r + 1) * ns)
+            Q[sl, sl] = F
+        tr = self.track
+        prop = block_propagator(tr.M, tr.C, tr.K, self.dt_s, basis=Q)
+        position = np.empty(self.n, dtype=np.int64)
+        position[prop.order] = np.arange(self.n)
+        phi_hat = F.T @ tr.phi_seat
+        phi_hat[np.abs(phi_hat) <= BLOCK_TOL * np.max(np.abs(phi_hat))] = 0.0
+        return TrackBlocks(prop, F, position, phi_hat)
 
     def contact_maps(self, x_m: float) -> ContactMaps:
         """The linear maps of one step with both contacts at x (see :class:`ContactMaps`)."""

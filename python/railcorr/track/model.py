@@ -237,13 +237,23 @@ class CyclicTrack:
         compression of the modal rail: A = (I + k_p R_ss)⁻¹ is precomputed. R(dx) is tabulated
         on a 1 mm grid over [0, L] (its only kink, at dx = 0, is a grid node) for the per-step
         evaluation at the moving force positions.
+
+        R_ss is circulant (R depends on the seats' distance along the ring only): it is built
+        from the ⌊n_s/2⌋ + 1 distances k·spacing, so that it is exactly circulant and symmetric.
+        Evaluated seat pair by seat pair, the cancellation of the kept modes' sum against the
+        ring's flexibility left it so to ~1e-9 only, which broke the cyclic symmetry the
+        compiled time step relies on (docs/interaction.md, "The track's step").
         """
         L = self.length_m
         n_tab = math.ceil(L / 1e-3) + 1
         self._r_grid = np.linspace(0.0, L, n_tab)
         self._r_table = self.modes.residual_flexibility(self.params.rail, self._r_grid)
-        dx = np.subtract.outer(self.sleeper_x_m, self.sleeper_x_m)
-        self._r_ss = self.modes.residual_flexibility(self.params.rail, dx)
+        ns = self.layout.n_sleepers
+        k = np.arange(ns)
+        ring = self.modes.residual_flexibility(
+            self.params.rail, np.minimum(k, ns - k) * self.params.sleeper_spacing_m
+        )
+        self._r_ss = ring[np.subtract.outer(k, k) % ns]
         kp = self.params.railpad_stiffness_N_m
         self._pad_a = np.linalg.inv(np.eye(self.layout.n_sleepers) + kp * self._r_ss)
         self._pad_a = 0.5 * (self._pad_a + self._pad_a.T)  # symmetric to round-off
