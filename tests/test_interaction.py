@@ -368,7 +368,20 @@ def test_passage_command_writes_the_file_other_tools_read(tmp_path: Path, capsys
     import json
 
     summary = json.loads(capsys.readouterr().out)
-    assert set(summary) == {"steps", "time_step_s", "wall_time_s", "contact_time_s", "rails"}
+    assert set(summary) == {
+        "steps",
+        "time_step_s",
+        "wall_time_s",
+        "contact_time_s",
+        "build_time_s",
+        "loop_time_s",
+        "rails",
+    }
+    # the models' build and the time loop reported apart: each a real, positive part of the
+    # run (the loop within the run's wall time, the contact within the loop)
+    build, loop = summary["build_time_s"], summary["loop_time_s"]
+    assert build > 0.0 and 0.0 < loop < summary["wall_time_s"]
+    assert summary["contact_time_s"] < loop
     assert set(summary["rails"][0]) == {
         "mean_normal_force_N",
         "min_normal_force_N",
@@ -408,9 +421,14 @@ def test_passage_command_writes_the_file_other_tools_read(tmp_path: Path, capsys
         "railcorr_version",
         "wall_time_s",
         "contact_time_s",
+        "build_time_s",
+        "loop_time_s",
         "lap_periodicity",
     ):
         assert attr in ds.attrs, attr
+    assert (ds.attrs["build_time_s"], ds.attrs["loop_time_s"]) == (build, loop)
+    back = PassageResult.load(out)
+    assert (back.build_time_s, back.loop_time_s) == (build, loop)
     echo = Case.from_dict(__import__("tomllib").loads(ds.attrs["config_toml"]))
     assert echo == Case.from_toml(case_file)
     ds.close()

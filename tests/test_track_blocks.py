@@ -1,4 +1,4 @@
-"""The track's step by blocks (the compiled loop's, ``TrackDynamics.blocks``) against the dense step.
+"""The track's step by blocks (``TrackDynamics.blocks``, the compiled loop's) against the dense one.
 
 The Python loop of ``Passage.run`` steps the track with the dense trapezoidal propagator
 (``Newmark``, 338 DOFs at the default cut-off); the compiled loop steps the same rule in the

@@ -377,3 +377,26 @@ class PassageLoop:
         force_y_N, spin_moment_Nm, approach_m, area_m2, wear at the contact points or None))."""
     def fastsim_steps(self, rail: int) -> int | None:
         """Steps rolled by the rail's FASTSIM grid since rest (None for a Kalker wheel)."""
+
+@final
+class TrackStepper:
+    """The track's part of the passage loop alone (``TrackDynamics.blocks`` stepped as the
+    compiled loop steps it), for checks against the Python loop's dense step: per step
+    ``predict(x)``, then ``correct(n0, n1)`` with the normal forces on the rails."""
+
+    def __new__(cls, setup: dict[str, Any]) -> Self: ...
+    def predict(
+        self, x_m: float
+    ) -> tuple[
+        tuple[float, float],
+        tuple[float, float],
+        tuple[tuple[float, float], tuple[float, float]],
+        tuple[tuple[float, float], tuple[float, float]],
+    ]:
+        """The step's prediction with both contacts at x (m): (w*, ψ̇*, C_t, C_ψ) by rail."""
+    def correct(self, n0: float, n1: float) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The step corrected with the normal forces (N) on rails 0 and 1: (w, ψ̇) by rail."""
+    def state(
+        self,
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """(d, v, a) in the internal coordinates (``TrackBlocks.from_internal`` maps them back)."""

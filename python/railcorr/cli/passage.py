@@ -3,7 +3,8 @@
 One wheelset passage (run-in plus one recorded lap) of the coupled vehicle–track interaction;
 the passage file's names are documented in docs/interaction.md. Without CASE the built-in
 default case is run. ``--json`` prints exactly one JSON object on stdout: ``steps``,
-``time_step_s``, ``wall_time_s``, ``contact_time_s`` and ``rails`` (per rail
+``time_step_s``, ``wall_time_s``, ``contact_time_s``, ``build_time_s`` (the models built),
+``loop_time_s`` (the time loop alone) and ``rails`` (per rail
 ``mean_normal_force_N``, ``min_normal_force_N``, ``max_normal_force_N``, ``mean_force_x_N``,
 ``contact_loss_steps``); notes on defaults and the progress bar go to stderr.
 """

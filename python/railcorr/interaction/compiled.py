@@ -289,6 +289,7 @@ def run_loop(
         bar = tqdm(total=total, unit="step", desc="passage", leave=False, mininterval=0.5)
     done = 0
     rec_start = passage.n_run_in
+    t_loop = time.perf_counter()
     while done < total:
         hooked = on_step is not None and done >= rec_start
         chunk = 1 if hooked else CHUNK_STEPS
@@ -303,6 +304,7 @@ def run_loop(
         if bar is not None:
             bar.update(now - done)
         done = now
+    loop_time = time.perf_counter() - t_loop
     if bar is not None:
         bar.close()
     rec = loop.record()
@@ -336,4 +338,6 @@ def run_loop(
         surface_height_m=None if not wear else np.stack([s.z_m for s in surfaces]),
         x_m=surfaces[0].x_m,
         y_m=surfaces[0].y_m,
+        build_time_s=passage.build_time_s,
+        loop_time_s=loop_time,
     )

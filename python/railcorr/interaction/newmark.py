@@ -163,13 +163,14 @@ def block_propagator(
     sizes = np.bincount(label, minlength=n_blocks).astype(np.int64)
     same = label[:, None] == label[None, :]
     dropped = float(np.max(rel[~same], initial=0.0))
-    P, S_inv = [], []
+    P: list[FloatArray] = []
+    S_inv: list[FloatArray] = []
     start = 0
     for size in sizes:
         idx = order[start : start + size]
         start += size
         Mb, Cb, Kb = (X[np.ix_(idx, idx)] for X in (M, C, K))
-        Sb_inv = np.linalg.inv(Kb + (2.0 / dt) * Cb + (4.0 / dt**2) * Mb)
+        Sb_inv = np.asarray(np.linalg.inv(Kb + (2.0 / dt) * Cb + (4.0 / dt**2) * Mb), np.float64)
         S_inv.append(Sb_inv)
         P.append(
             Sb_inv @ np.hstack([(4.0 / dt**2) * Mb + (2.0 / dt) * Cb, (4.0 / dt) * Mb + Cb, Mb])

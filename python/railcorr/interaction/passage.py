@@ -27,7 +27,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -101,6 +101,7 @@ class Passage:
     """The models of a case, built once and reused for every passage of a growth run."""
 
     def __init__(self, case: Case, *, wheelset: BuiltWheelset | None = None) -> None:
+        t_build = time.perf_counter()
         self.case = case
         veh = case.vehicle
         self.speed_m_s = veh.speed_m_s
@@ -138,6 +139,10 @@ class Passage:
         self._n_static = n_static
         self._set_coupling()
         self._mappers: dict[tuple[int, float, bytes], LatticeToRail | GridToRail] = {}
+        #: Wall time (s) this passage's models took to build: the track, the wheelset (its
+        #: finite-element build too unless one was given), the contacts; every result of the
+        #: passage reports it (``PassageResult.build_time_s``).
+        self.build_time_s = time.perf_counter() - t_build
 
     def _set_coupling(self) -> None:
         self.cross_gain = self._cross_gain(self._n_static)
@@ -297,67 +302,25 @@ class Passage:
 
         ``engine``: "compiled" runs the time loop in Rust
         (:mod:`railcorr.interaction.compiled`; ``threads`` solves the two contacts
-        concurrently, None = where it pays), "python" the loop below (the reference)."""
+        concurrently, None = where it pays), "python" the loop of :class:`_ReferenceLoop`
+        (the reference). The stages: set-up (:meth:`_set_up`), the static start with the
+        pre-rolled contacts (:meth:`_static_start`), the loop, the records (:meth:`_result`)."""
         if engine not in ("compiled", "python"):
             raise ConfigError("engine", f"expected 'compiled' or 'python', got {engine!r}")
-        case = self.case
-        rails = case.rails
         t_wall = time.perf_counter()
-        for r, (wheel, s) in enumerate(zip(self.wheels, surfaces, strict=True)):
-            if abs(s.length_m - self.length_m) > 1e-9 * self.length_m:
-                raise ConfigError(
-                    f"surface of rail {r}",
-                    f"covers {s.length_m:g} m, the track {self.length_m:g} m",
-                )
-            wheel.attach(s)
-        nx = surfaces[0].nx
-        dt, dx, L = self.dt_s, self.dx_m, self.length_m
-        want_on = wear or on_step is not None
-        mappers = [self._mapper(r, s) for r, s in enumerate(surfaces)] if wear else []
-        worn = [RailWear(s.ny, s.nx) for s in surfaces] if wear else []
-        ws, wnm, tdyn = self.wheelset, self.ws_nm, self.track_dyn
-        tnm = tdyn.nm
-        Uw, Cw = self._Uw, self._Cw
-        x0, ic0 = 0.0, 0
-
-        # -- static equilibrium with the steady rolling tractions
-        N = ws.static_normal_forces(np.zeros(6))[list(WHEEL_OF_RAIL)]
-        for _ in range(3):
-            pre = self._pre_roll(ic0, x0, N)
-            F6 = self._forces6(pre)
-            N_new = ws.static_normal_forces(F6)[list(WHEEL_OF_RAIL)]
-            if np.max(np.abs(N_new - N)) <= 1e-6 * np.max(N):
-                break
-            N = N_new
-        N = N_new
-        F6 = self._forces6(pre)
-        F6[[2, 5]] = N[list(RAIL_OF_WHEEL)]
-        d = tdyn.static(x0, N)
-        vt = np.zeros_like(d)
-        at = np.zeros_like(d)
-        w0, psid0 = tdyn.kinematics(d, vt, x0, N)
-        psid0 = psid0 + tdyn.c_psi * N
-        delta0 = np.array([pre[r].approach_m for r in (0, 1)])
-        target = np.empty(2)
-        for r in (0, 1):
-            target[WHEEL_OF_RAIL[r]] = -delta0[r] - w0[r]  # δ = −u_z − w
-        f_const = ws.f0 + ws.balancing_force(F6)
-        q = ws.static_state(F6, target)
-        qd = np.zeros_like(q)
-        qdd = np.asarray(np.linalg.solve(ws.M, f_const + ws.B @ F6 - ws.K @ q), dtype=np.float64)
-        q_const = wnm.response(f_const)
+        mappers, worn = self._set_up(surfaces, wear)
+        start = self._static_start(x0_m=0.0, ic0=0)
         if engine == "compiled":
             from railcorr.interaction import compiled
 
             if compiled.supported(self):
-                start = dict(d=d, q=q, qd=qd, qdd=qdd, F6=F6, psid0=psid0, q_const=q_const, N=N)
                 return self._check_loop(
                     compiled.run_loop(
                         self,
                         surfaces,
-                        start=start,
-                        x0=x0,
-                        ic0=ic0,
+                        start=start.as_dict(),
+                        x0=start.x0_m,
+                        ic0=start.ic0,
                         mappers=mappers,
                         wear=wear,
                         progress=progress,
@@ -366,179 +329,360 @@ class Passage:
                         on_step=on_step,
                     )
                 )
+        loop = _ReferenceLoop(self, surfaces, start, mappers, worn, wear or on_step is not None)
+        out = loop.run(progress=progress, on_step=on_step)
+        return self._check_loop(self._result(surfaces, start, out, worn if wear else None, t_wall))
 
-        # -- the time loop
-        n_total = self.n_run_in + self.n_lap
-        rec_start = self.n_run_in
-        prev_start = max(rec_start - self.n_lap, 0)
-        n_prev = rec_start - prev_start
-        rec = {name: np.zeros((2, self.n_lap)) for name in RECORDED}
-        prev_N = np.zeros((2, n_prev))
-        position = np.zeros(self.n_lap)
-        F = F6.copy()
-        F_old = F6.copy()
-        psid = psid0.copy()
-        h = self.rail_head_height_m
-        eye2 = np.eye(2)
-        z_idx = (2, 5)
-        loss = np.zeros(2, dtype=np.int64)
-        contact_time = 0.0
-        loop_residual = 0.0
+    def _set_up(
+        self, surfaces: tuple[RailSurface, RailSurface], wear: bool
+    ) -> tuple[list[LatticeToRail | GridToRail], list[RailWear]]:
+        """The surfaces attached to the wheels; the wear mappers and the lap's wear sums."""
+        for r, (wheel, s) in enumerate(zip(self.wheels, surfaces, strict=True)):
+            if abs(s.length_m - self.length_m) > 1e-9 * self.length_m:
+                raise ConfigError(
+                    f"surface of rail {r}",
+                    f"covers {s.length_m:g} m, the track {self.length_m:g} m",
+                )
+            wheel.attach(s)
+        if not wear:
+            return [], []
+        mappers = [self._mapper(r, s) for r, s in enumerate(surfaces)]
+        return mappers, [RailWear(s.ny, s.nx) for s in surfaces]
+
+    def _static_start(self, x0_m: float, ic0: int) -> PassageStart:
+        """The static equilibrium of the whole system with the steady rolling tractions (the
+        contacts pre-rolled on the spot at x0, rail node ic0; three rounds at most)."""
+        ws, tdyn = self.wheelset, self.track_dyn
+        N = ws.static_normal_forces(np.zeros(6))[list(WHEEL_OF_RAIL)]
+        for _ in range(3):
+            pre = self._pre_roll(ic0, x0_m, N)
+            F6 = self._forces6(pre)
+            N_new = ws.static_normal_forces(F6)[list(WHEEL_OF_RAIL)]
+            if np.max(np.abs(N_new - N)) <= 1e-6 * np.max(N):
+                break
+            N = N_new
+        N = N_new
+        F6 = self._forces6(pre)
+        F6[[2, 5]] = N[list(RAIL_OF_WHEEL)]
+        d = tdyn.static(x0_m, N)
+        w0, psid0 = tdyn.kinematics(d, np.zeros_like(d), x0_m, N)
+        psid0 = psid0 + tdyn.c_psi * N
+        delta0 = np.array([pre[r].approach_m for r in (0, 1)])
+        target = np.empty(2)
+        for r in (0, 1):
+            target[WHEEL_OF_RAIL[r]] = -delta0[r] - w0[r]  # δ = −u_z − w
+        f_const = ws.f0 + ws.balancing_force(F6)
+        q = ws.static_state(F6, target)
+        qdd = np.asarray(np.linalg.solve(ws.M, f_const + ws.B @ F6 - ws.K @ q), dtype=np.float64)
+        return PassageStart(
+            x0_m=x0_m,
+            ic0=ic0,
+            N=N,
+            F6=F6,
+            d=d,
+            q=q,
+            qd=np.zeros_like(q),
+            qdd=qdd,
+            psid0=psid0,
+            q_const=self.ws_nm.response(f_const),
+        )
+
+    def _result(
+        self,
+        surfaces: tuple[RailSurface, RailSurface],
+        start: PassageStart,
+        out: LoopOutput,
+        worn: list[RailWear] | None,
+        t_wall: float,
+    ) -> PassageResult:
+        """The records of the reference loop as the passage's result."""
+        rec, position = out.data, out.position_m
+        for r, s in enumerate(surfaces):
+            zc = s.profile(0.0)
+            rec["irregularity_m"][r] = np.interp(position, s.x_m, zc, period=self.length_m)
+        wall = time.perf_counter() - t_wall
+        timings = dict(out.timings_s)
+        timings["rest"] = wall - sum(timings.values())
+        return PassageResult(
+            case=self.case,
+            time_step_s=self.dt_s,
+            step_m=self.dx_m,
+            track_length_m=self.length_m,
+            position_m=position,
+            data=rec,
+            contact_loss_steps=out.contact_loss_steps,
+            wall_time_s=wall,
+            contact_time_s=timings["contact"],
+            lap_periodicity=_lap_periodicity(rec["normal_force_N"], out.previous_normal_force_N),
+            loop_residual_m=out.loop_residual_m,
+            static_normal_force_N=(float(start.N[0]), float(start.N[1])),
+            timings_s=timings,
+            wear_depth_m=None if worn is None else np.stack([w.depth_m for w in worn]),
+            surface_height_m=None if worn is None else np.stack([s.z_m for s in surfaces]),
+            x_m=surfaces[0].x_m,
+            y_m=surfaces[0].y_m,
+            build_time_s=self.build_time_s,
+            loop_time_s=out.loop_time_s,
+        )
+
+
+@dataclass(frozen=True)
+class PassageStart:
+    """The static start of a passage at x0 (rail node ic0): the normal forces N by rail and the
+    contact forces F6 on the wheelset, the track at rest in its static deflection d, the
+    wheelset's q, q̇ (0), q̈ and its constant loads' response q_const = S_w⁻¹ f_const, the
+    rails' section rotation rates ψ̇₀."""
+
+    x0_m: float
+    ic0: int
+    N: FloatArray
+    F6: FloatArray
+    d: FloatArray
+    q: FloatArray
+    qd: FloatArray
+    qdd: FloatArray
+    psid0: FloatArray
+    q_const: FloatArray
+
+    def as_dict(self) -> dict[str, FloatArray]:
+        """The arrays by the names :func:`railcorr.interaction.compiled.run_loop` takes."""
+        names = ("N", "F6", "d", "q", "qd", "qdd", "psid0", "q_const")
+        return {k: getattr(self, k) for k in names}
+
+
+@dataclass(frozen=True)
+class LoopOutput:
+    """What the time loop records: the lap's histories (``irregularity_m`` still empty), the
+    lap before's normal forces, the diagnostics, the wall time per part of the step and the
+    loop's own wall time (the steps only)."""
+
+    data: dict[str, FloatArray]
+    position_m: FloatArray
+    previous_normal_force_N: FloatArray
+    contact_loss_steps: tuple[int, int]
+    loop_residual_m: float
+    timings_s: dict[str, float]
+    loop_time_s: float
+
+
+class _ReferenceLoop:
+    """The Python time loop (the specification of the compiled one): per step the
+    predictors (:meth:`_predict`), the contacts (:meth:`_contacts`), the corrections
+    (:meth:`_correct`) and the records (:meth:`_record`); see the module doc."""
+
+    def __init__(
+        self,
+        p: Passage,
+        surfaces: tuple[RailSurface, RailSurface],
+        start: PassageStart,
+        mappers: list[LatticeToRail | GridToRail],
+        worn: list[RailWear],
+        want_wear: bool,
+    ) -> None:
+        self.p, self.mappers, self.worn, self.want_wear = p, mappers, worn, want_wear
+        self.nx = surfaces[0].nx
+        self.x0, self.ic0 = start.x0_m, start.ic0
+        self.n_total = p.n_run_in + p.n_lap
+        self.rec_start = p.n_run_in
+        self.prev_start = max(self.rec_start - p.n_lap, 0)
+        self.rec = {name: np.zeros((2, p.n_lap)) for name in RECORDED}
+        self.prev_N = np.zeros((2, self.rec_start - self.prev_start))
+        self.position = np.zeros(p.n_lap)
+        # the state: track (d, v, a), wheelset (q, q̇, q̈), forces, the rails' rotation rates
+        self.d, self.q, self.qd, self.qdd = start.d, start.q, start.qd, start.qdd
+        self.vt, self.at = np.zeros_like(start.d), np.zeros_like(start.d)
+        self.q_const = start.q_const
+        self.F, self.F_old = start.F6.copy(), start.F6.copy()
+        self.psid = start.psid0.copy()
+        self.loss = np.zeros(2, dtype=np.int64)
+        self.loop_residual = 0.0
+        self.times = dict.fromkeys(("contact", "track", "wheelset", "wear"), 0.0)
+
+    def run(self, *, progress: bool, on_step: StepHook | None) -> LoopOutput:
         bar = None
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=n_total, unit="step", desc="passage", leave=False, mininterval=0.5)
-        mean_x, mean_y, spin = rails.mean_creepage_x, rails.mean_creepage_y, rails.spin_per_m
-        m_nodes = self.nodes_per_step
-        clock = time.perf_counter
-        t_track = t_wheelset = t_wear = 0.0
-        for k in range(1, n_total + 1):
-            x_c = (x0 + k * dx) % L
-            ic = (ic0 + k * m_nodes) % nx
-            # 1. predictors and unit responses
-            t0 = clock()
-            d_star = tnm.predict(d, vt, at)
-            maps = tdyn.contact_maps(x_c)
-            U = maps.U
-            v_star = (2.0 / dt) * (d_star - d) - vt
-            w_star = maps.row_d @ d_star + maps.row_v @ v_star
-            psid_star = maps.psi_row @ v_star
-            Uv = (2.0 / dt) * U
-            # Ct[r, r']: deflection of rail r per newton on rail r' within the step
-            Ct = maps.row_d @ U.T + maps.row_v @ Uv.T + maps.c_ff * eye2
-            Cpsi = maps.psi_row @ Uv.T + maps.c_psi * eye2
-            t1 = clock()
-            q_star = wnm.predict(q, qd, qdd) + q_const
-            uc_star = ws.Phi @ q_star
-            Fp = 2.0 * F - F_old  # extrapolated forces for the small coupling terms
-            Np = Fp[[3 * WHEEL_OF_RAIL[0] + 2, 3 * WHEEL_OF_RAIL[1] + 2]]
-            q_pred = q_star + Uw @ Fp
-            du_w = ws.Phi @ (q_pred - q) + ws.Phi_conv @ (q + q_pred) * (0.5 * dt)
-            psid_pred = psid_star + Cpsi @ Np
-            t2 = clock()
-            t_track += t1 - t0
-            t_wheelset += t2 - t1
-            # 2. contacts
-            outs: list[ContactOutcome] = []
-            want = want_on and k > rec_start
-            creep_x = [0.0, 0.0]
-            for r in (0, 1):
-                i = WHEEL_OF_RAIL[r]
-                zi = z_idx[i]
-                cross = Cw[zi] @ Fp - Cw[zi, zi] * Fp[zi] + Ct[r] @ Np - Ct[r, r] * Np[r]
-                du_rail = h * 0.5 * dt * (psid[r] + psid_pred[r])
-                creep_x[r] = mean_x[r] + (du_w[3 * i] - du_rail) / dx
-                try:
-                    o = self.wheels[r].step(
-                        ic,
-                        x_c,
-                        approach_m=-uc_star[zi] - w_star[r] - cross,
-                        compliance_m_N=Cw[zi, zi] + Ct[r, r],
-                        creepage_x=creep_x[r],
-                        creepage_y=mean_y[r] + du_w[3 * i + 1] / dx,
-                        spin_per_m=spin[r],
-                        want_wear=want,
-                    )
-                except RailcorrError as exc:
-                    raise _at_step(exc, k, x_c, r) from None
-                outs.append(o)
-            t3 = clock()
-            contact_time += t3 - t2
-            # 3. corrections
-            F_old = F
-            F = self._forces6(outs)
-            q_new = q_star + Uw @ F
-            qd, qdd = wnm.finish(q_new, q, qd, qdd)
-            q = q_new
-            uz = ws.Phi[[2, 5]] @ q
-            t4 = clock()
-            Nr = np.array([outs[0].normal_force_N, outs[1].normal_force_N])
-            d_new = d_star + Nr @ U
-            vt, at = tnm.finish(d_new, d, vt, at)
-            d = d_new
-            w = w_star + Ct @ Nr
-            psid_new = psid_star + Cpsi @ Nr
-            t5 = clock()
-            t_wheelset += t4 - t3
-            t_track += t5 - t4
-            for r in (0, 1):
-                if outs[r].normal_force_N <= 0.0:
-                    loss[r] += k > rec_start  # counted on the recorded lap
-                else:
-                    gap = -uz[WHEEL_OF_RAIL[r]] - w[r] - outs[r].approach_m
-                    loop_residual = max(loop_residual, abs(gap))
-            if k > prev_start and k <= rec_start:
-                prev_N[:, k - prev_start - 1] = Nr
-            if k > rec_start:
-                j = k - rec_start - 1
-                position[j] = x_c
-                for r in (0, 1):
-                    o = outs[r]
-                    i = WHEEL_OF_RAIL[r]
-                    rec["normal_force_N"][r, j] = o.normal_force_N
-                    rec["force_x_N"][r, j] = o.force_x_N
-                    rec["force_y_N"][r, j] = o.force_y_N
-                    rec["creepage_x"][r, j] = creep_x[r]
-                    rec["creepage_y"][r, j] = mean_y[r] + du_w[3 * i + 1] / dx
-                    rec["spin_per_m"][r, j] = spin[r]
-                    rec["approach_m"][r, j] = o.approach_m
-                    rec["contact_area_m2"][r, j] = o.area_m2
-                    rec["rail_deflection_m"][r, j] = w[r]
-                    rec["wheel_displacement_m"][r, j] = uz[i]
-                t6 = clock()
-                for r in range(len(mappers)):
-                    dz = outs[r].wear_m
-                    if dz is not None:
-                        mp = mappers[r]
-                        if isinstance(mp, LatticeToRail):
-                            mp.add(worn[r], ic, dz)
-                        else:
-                            mp.add(worn[r], x_c, dz)
-                t_wear += clock() - t6
+            bar = tqdm(
+                total=self.n_total, unit="step", desc="passage", leave=False, mininterval=0.5
+            )
+        t0 = time.perf_counter()
+        for k in range(1, self.n_total + 1):
+            x_c = (self.x0 + k * self.p.dx_m) % self.p.length_m
+            ic = (self.ic0 + k * self.p.nodes_per_step) % self.nx
+            pred = self._predict(x_c)
+            outs, creep = self._contacts(k, ic, x_c, pred)
+            uz, w, Nr = self._correct(pred, outs)
+            self._check_gap(k, outs, uz, w)
+            if self.prev_start < k <= self.rec_start:
+                self.prev_N[:, k - self.prev_start - 1] = Nr
+            if k > self.rec_start:
+                j = k - self.rec_start - 1
+                self._record(j, ic, x_c, outs, creep, uz, w)
                 if on_step is not None:
                     on_step(j, ic, (outs[0], outs[1]))
-            psid = psid_new
             if bar is not None and k % 500 == 0:
                 bar.update(500)
+        loop_time = time.perf_counter() - t0
         if bar is not None:
             bar.close()
-        for r, s in enumerate(surfaces):
-            zc = s.profile(0.0)
-            rec["irregularity_m"][r] = np.interp(position, s.x_m, zc, period=self.length_m)
-        periodicity = _lap_periodicity(rec["normal_force_N"], prev_N)
-        return self._check_loop(
-            PassageResult(
-                case=case,
-                time_step_s=dt,
-                step_m=dx,
-                track_length_m=L,
-                position_m=position,
-                data=rec,
-                contact_loss_steps=(int(loss[0]), int(loss[1])),
-                wall_time_s=time.perf_counter() - t_wall,
-                contact_time_s=contact_time,
-                lap_periodicity=periodicity,
-                loop_residual_m=loop_residual,
-                static_normal_force_N=(float(N[0]), float(N[1])),
-                timings_s={
-                    "contact": contact_time,
-                    "track": t_track,
-                    "wheelset": t_wheelset,
-                    "wear": t_wear,
-                    "rest": time.perf_counter()
-                    - t_wall
-                    - contact_time
-                    - t_track
-                    - t_wheelset
-                    - t_wear,
-                },
-                wear_depth_m=None if not wear else np.stack([w.depth_m for w in worn]),
-                surface_height_m=None if not wear else np.stack([s.z_m for s in surfaces]),
-                x_m=surfaces[0].x_m,
-                y_m=surfaces[0].y_m,
-            )
+        return LoopOutput(
+            data=self.rec,
+            position_m=self.position,
+            previous_normal_force_N=self.prev_N,
+            contact_loss_steps=(int(self.loss[0]), int(self.loss[1])),
+            loop_residual_m=self.loop_residual,
+            timings_s=dict(self.times),
+            loop_time_s=loop_time,
         )
+
+    def _predict(self, x_c: float) -> dict[str, Any]:
+        """Step 1: both substructures predicted without the new forces, and their responses
+        per unit contact force; the small coupling terms from extrapolated forces."""
+        p, dt = self.p, self.p.dt_s
+        clock = time.perf_counter
+        t0 = clock()
+        tdyn = p.track_dyn
+        d_star = tdyn.nm.predict(self.d, self.vt, self.at)
+        maps = tdyn.contact_maps(x_c)
+        U = maps.U
+        v_star = (2.0 / dt) * (d_star - self.d) - self.vt
+        Uv = (2.0 / dt) * U
+        eye2 = np.eye(2)
+        pred: dict[str, Any] = dict(
+            d_star=d_star,
+            U=U,
+            w_star=maps.row_d @ d_star + maps.row_v @ v_star,
+            psid_star=maps.psi_row @ v_star,
+            # Ct[r, r']: deflection of rail r per newton on rail r' within the step
+            Ct=maps.row_d @ U.T + maps.row_v @ Uv.T + maps.c_ff * eye2,
+            Cpsi=maps.psi_row @ Uv.T + maps.c_psi * eye2,
+        )
+        t1 = clock()
+        ws, q = p.wheelset, self.q
+        q_star = p.ws_nm.predict(q, self.qd, self.qdd) + self.q_const
+        Fp = 2.0 * self.F - self.F_old  # extrapolated forces for the small coupling terms
+        Np = Fp[[3 * WHEEL_OF_RAIL[0] + 2, 3 * WHEEL_OF_RAIL[1] + 2]]
+        q_pred = q_star + p._Uw @ Fp
+        pred.update(
+            q_star=q_star,
+            uc_star=ws.Phi @ q_star,
+            Fp=Fp,
+            Np=Np,
+            du_w=ws.Phi @ (q_pred - q) + ws.Phi_conv @ (q + q_pred) * (0.5 * dt),
+            psid_pred=pred["psid_star"] + pred["Cpsi"] @ Np,
+        )
+        self.times["track"] += t1 - t0
+        self.times["wheelset"] += clock() - t1
+        return pred
+
+    def _contacts(
+        self, k: int, ic: int, x_c: float, pred: dict[str, Any]
+    ) -> tuple[list[ContactOutcome], list[tuple[float, float]]]:
+        """Step 2: both contacts solved with their own normal force implicit; returns the
+        outcomes and the creepages (x, y) by rail."""
+        p = self.p
+        rails = p.case.rails
+        Cw, Ct, Fp, Np, du_w = p._Cw, pred["Ct"], pred["Fp"], pred["Np"], pred["du_w"]
+        h, dt, dx = p.rail_head_height_m, p.dt_s, p.dx_m
+        want = self.want_wear and k > self.rec_start
+        t0 = time.perf_counter()
+        outs: list[ContactOutcome] = []
+        creep: list[tuple[float, float]] = []
+        for r in (0, 1):
+            i = WHEEL_OF_RAIL[r]
+            zi = 3 * i + 2
+            cross = Cw[zi] @ Fp - Cw[zi, zi] * Fp[zi] + Ct[r] @ Np - Ct[r, r] * Np[r]
+            du_rail = h * 0.5 * dt * (self.psid[r] + pred["psid_pred"][r])
+            cx = rails.mean_creepage_x[r] + (du_w[3 * i] - du_rail) / dx
+            cy = rails.mean_creepage_y[r] + du_w[3 * i + 1] / dx
+            try:
+                o = p.wheels[r].step(
+                    ic,
+                    x_c,
+                    approach_m=-pred["uc_star"][zi] - pred["w_star"][r] - cross,
+                    compliance_m_N=Cw[zi, zi] + Ct[r, r],
+                    creepage_x=cx,
+                    creepage_y=cy,
+                    spin_per_m=rails.spin_per_m[r],
+                    want_wear=want,
+                )
+            except RailcorrError as exc:
+                raise _at_step(exc, k, x_c, r) from None
+            outs.append(o)
+            creep.append((cx, cy))
+        self.times["contact"] += time.perf_counter() - t0
+        return outs, creep
+
+    def _correct(
+        self, pred: dict[str, Any], outs: list[ContactOutcome]
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Step 3: both substructures corrected with the actual forces; returns the wheels'
+        vertical displacements uz (by wheel), the rails' deflections w and normal forces."""
+        p = self.p
+        clock = time.perf_counter
+        t0 = clock()
+        self.F_old = self.F
+        self.F = p._forces6(outs)
+        q_new = pred["q_star"] + p._Uw @ self.F
+        self.qd, self.qdd = p.ws_nm.finish(q_new, self.q, self.qd, self.qdd)
+        self.q = q_new
+        uz = p.wheelset.Phi[[2, 5]] @ self.q
+        t1 = clock()
+        Nr = np.array([outs[0].normal_force_N, outs[1].normal_force_N])
+        d_new = pred["d_star"] + Nr @ pred["U"]
+        self.vt, self.at = p.track_dyn.nm.finish(d_new, self.d, self.vt, self.at)
+        self.d = d_new
+        w = pred["w_star"] + pred["Ct"] @ Nr
+        self.psid = pred["psid_star"] + pred["Cpsi"] @ Nr
+        self.times["wheelset"] += t1 - t0
+        self.times["track"] += clock() - t1
+        return uz, w, Nr
+
+    def _check_gap(self, k: int, outs: list[ContactOutcome], uz: FloatArray, w: FloatArray) -> None:
+        """Contact losses (counted on the recorded lap) and the loop's residual."""
+        for r in (0, 1):
+            if outs[r].normal_force_N <= 0.0:
+                self.loss[r] += k > self.rec_start
+            else:
+                gap = -uz[WHEEL_OF_RAIL[r]] - w[r] - outs[r].approach_m
+                self.loop_residual = max(self.loop_residual, abs(gap))
+
+    def _record(
+        self,
+        j: int,
+        ic: int,
+        x_c: float,
+        outs: list[ContactOutcome],
+        creep: list[tuple[float, float]],
+        uz: FloatArray,
+        w: FloatArray,
+    ) -> None:
+        """Recorded step j: the histories, and the wear mapped onto the rails' grids."""
+        rec = self.rec
+        self.position[j] = x_c
+        spin = self.p.case.rails.spin_per_m
+        for r in (0, 1):
+            o = outs[r]
+            rec["normal_force_N"][r, j] = o.normal_force_N
+            rec["force_x_N"][r, j] = o.force_x_N
+            rec["force_y_N"][r, j] = o.force_y_N
+            rec["creepage_x"][r, j] = creep[r][0]
+            rec["creepage_y"][r, j] = creep[r][1]
+            rec["spin_per_m"][r, j] = spin[r]
+            rec["approach_m"][r, j] = o.approach_m
+            rec["contact_area_m2"][r, j] = o.area_m2
+            rec["rail_deflection_m"][r, j] = w[r]
+            rec["wheel_displacement_m"][r, j] = uz[WHEEL_OF_RAIL[r]]
+        t0 = time.perf_counter()
+        for r, mp in enumerate(self.mappers):
+            dz = outs[r].wear_m
+            if dz is not None:
+                if isinstance(mp, LatticeToRail):
+                    mp.add(self.worn[r], ic, dz)
+                else:
+                    mp.add(self.worn[r], x_c, dz)
+        self.times["wear"] += time.perf_counter() - t0
 
 
 def _creep_slopes(

@@ -9,8 +9,9 @@ sign convention), ``creepage_x``, ``creepage_y``, ``spin_per_m`` (total: mean + 
 the contact centre); over step ``position_m`` (contact centre along the track, [0, L));
 attributes ``config_toml`` (the full resolved case), ``speed_kmh``, ``time_step_s``,
 ``track_length_m``, ``contact_model``, ``wheelset``, ``railcorr_version``, ``wall_time_s``,
-``contact_time_s``, ``lap_periodicity``. Written as NetCDF-4 with xarray's h5netcdf engine,
-atomically (a failed run leaves no partial file).
+``contact_time_s``, ``build_time_s`` (the passage's models built, once per ``Passage``),
+``loop_time_s`` (the time loop's steps alone), ``lap_periodicity``. Written as NetCDF-4 with
+xarray's h5netcdf engine, atomically (a failed run leaves no partial file).
 """
 
 from __future__ import annotations
@@ -154,6 +155,12 @@ class PassageResult:
     x_m: FloatArray | None = None
     y_m: FloatArray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    #: Wall time (s) of building the passage's models (``Passage.build_time_s``: the track, the
+    #: wheelset, the contacts; once per ``Passage``, the same on each of its results) and of
+    #: the time loop's steps alone (without the static start and the records); NaN: not
+    #: measured (a file written before they were).
+    build_time_s: float = math.nan
+    loop_time_s: float = math.nan
 
     @property
     def steps(self) -> int:
@@ -206,6 +213,8 @@ class PassageResult:
             "time_step_s": self.time_step_s,
             "wall_time_s": self.wall_time_s,
             "contact_time_s": self.contact_time_s,
+            "build_time_s": self.build_time_s,
+            "loop_time_s": self.loop_time_s,
             "rails": rails,
         }
 
@@ -268,6 +277,8 @@ class PassageResult:
             "railcorr_version": __version__,
             "wall_time_s": self.wall_time_s,
             "contact_time_s": self.contact_time_s,
+            "build_time_s": self.build_time_s,
+            "loop_time_s": self.loop_time_s,
             "lap_periodicity": self.lap_periodicity,
             "loop_residual_m": self.loop_residual_m,
             "contact_loss_steps": np.array(self.contact_loss_steps, dtype=np.int64),
@@ -302,6 +313,8 @@ class PassageResult:
             contact_loss_steps=tuple(int(x) for x in np.atleast_1d(a["contact_loss_steps"])),  # type: ignore[arg-type]
             wall_time_s=float(a["wall_time_s"]),
             contact_time_s=float(a["contact_time_s"]),
+            build_time_s=float(a.get("build_time_s", math.nan)),
+            loop_time_s=float(a.get("loop_time_s", math.nan)),
             lap_periodicity=float(a["lap_periodicity"]),
             loop_residual_m=float(a.get("loop_residual_m", math.nan)),
             static_normal_force_N=(math.nan, math.nan),
