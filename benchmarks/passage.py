@@ -16,6 +16,7 @@ Run: OPENBLAS_NUM_THREADS=1 python benchmarks/passage.py [--model kalker|hertz-f
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import time
@@ -35,7 +36,14 @@ def _line(label: str, res: PassageResult, steps: int) -> str:
         f"{p} {t[p]:.2f} s ({1e6 * t[p] / steps:.0f} µs/step, {100 * t[p] / total:.0f} %)"
         for p in PARTS
     )
-    return f"{label:26s} total {total:7.2f} s ({1e6 * total / steps:.0f} µs/step): {parts}"
+    # the loop besides the contact: its other timed parts (the issue's ≤ 3 s per passage)
+    besides = t["track"] + t["wheelset"] + t["wear"]
+    loop = getattr(res, "loop_time_s", math.nan)
+    return (
+        f"{label:26s} total {total:7.2f} s ({1e6 * total / steps:.0f} µs/step): {parts}; "
+        f"loop besides the contact {besides:.2f} s ({1e6 * besides / steps:.0f} µs/step); "
+        f"loop {loop:.2f} s, build {getattr(res, 'build_time_s', math.nan):.2f} s"
+    )
 
 
 def main() -> None:
@@ -47,6 +55,12 @@ def main() -> None:
         type=float,
         default=3.6,
         help="run-in of the Python reference run (m; its lap is the track's 36 m); 0 = skip",
+    )
+    ap.add_argument(
+        "--threads",
+        default="both",
+        choices=("1", "2", "both"),
+        help="the compiled loop on one thread, two, or both in turn",
     )
     args = ap.parse_args()
     doc: dict[str, Any] = {"contact": {"model": args.model}}
@@ -68,7 +82,7 @@ def main() -> None:
     steps = passage.n_run_in + passage.n_lap
     print(f"steps: {passage.n_run_in} run-in + {passage.n_lap} lap = {steps}")
     for _ in range(args.repeat):
-        for threads in (False, True):
+        for threads in {"1": (False,), "2": (True,), "both": (False, True)}[args.threads]:
             res = passage.run(surfaces, engine="compiled", threads=threads)
             print(_line(f"compiled, {'2 threads' if threads else '1 thread'}", res, steps))
     if args.python_run_m > 0:

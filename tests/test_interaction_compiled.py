@@ -1,7 +1,8 @@
 """The compiled passage loop (``engine="compiled"``, rust/interaction) against the Python loop.
 
 The Python loop of ``Passage.run`` is the specification: both engines start from the same
-static equilibrium and multiply by the same matrices, so every recorded history and the wear
+static equilibrium and step the same equations (the compiled loop by blocks in another basis,
+tests/test_track_blocks.py), so every recorded history and the wear
 must agree to round-off (measured ~1e-13 of the variables' scale; bar 1e-9), and the two-thread
 variant must give the serial one's numbers bit for bit (the same arithmetic, another thread).
 """
@@ -180,10 +181,12 @@ def test_engine_names_and_bad_setups_are_named_errors() -> None:
     passage = Passage(case)
     with pytest.raises(ConfigError, match="engine"):
         passage.run(initial_surfaces(case), engine="rust")
-    with pytest.raises(ConfigError, match="track_P"):
+    with pytest.raises(ConfigError, match="track_sizes"):
         _core.PassageLoop({"dt_s": 1e-4}, [])
-    with pytest.raises(ConfigError, match="track_P"):
-        _core.PassageLoop({"dt_s": 1e-4, "track_P": np.zeros((2, 5))}, [])
+    # blocks of 2 + 1 coordinates need 3·(4 + 1) entries of P and 4 + 1 of S⁻¹
+    bad = {"dt_s": 1e-4, "track_sizes": np.array([2, 1]), "track_P": np.zeros(14)}
+    with pytest.raises(ConfigError, match=r"track_P.*15 entries of P"):
+        _core.PassageLoop({**bad, "track_S_inv": np.zeros(5)}, [])
 
 
 def test_a_hook_per_step_sees_the_python_loops_outcomes() -> None:

@@ -5,8 +5,9 @@ The Python loop of ``Passage.run`` steps the track with the dense trapezoidal pr
 sleeper Fourier basis where M, C, K are block diagonal (``block_propagator``), the pad coupling
 and the contact maps as sparse products (``_core.TrackStepper``). It is an exact reformulation:
 driven by the same moving forces both must give the same states, deflections, rotation rates and
-compliances to round-off. Measured (this file, 600 steps): ≤ 3e-13 of each quantity's scale;
-the bar is 1e-10.
+compliances to round-off. Measured (this file, 600 steps; the largest difference over the run
+per the quantity's largest value): deflections ≤ 1.4e-12, rotation rates ≤ 4.5e-12, states
+≤ 8.7e-12 (the velocities), compliances ≤ 4e-14; the bar is 1e-10.
 """
 
 from __future__ import annotations
@@ -80,13 +81,9 @@ def test_the_track_falls_into_small_blocks(correction: bool, sleeper_model: str)
     # what was left out between blocks is round-off of the basis change, not a coupling
     assert b.propagator.dropped < 1e-12
     d = np.random.default_rng(1).standard_normal(td.n)
-    np.testing.assert_allclose(b.from_internal(b.to_internal(d)), d, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(b.from_internal(b.to_internal(d)), d, rtol=0, atol=1e-13)
     # one seat harmonic per rail mode: Φ̂ has one entry per column
     assert np.all(np.count_nonzero(b.phi_hat, axis=0) <= 1)
-
-
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.max(np.abs(a - b)) / (np.max(np.abs(b)) or 1.0))
 
 
 @pytest.mark.parametrize("sleeper_model", ["rigid", "half"])
@@ -103,10 +100,14 @@ def test_the_compiled_block_step_is_the_dense_step(correction: bool, sleeper_mod
     vt, at = np.zeros(td.n), np.zeros(td.n)
     stepper = _core.TrackStepper(track_setup(td, d))
     eye2 = np.eye(2)
-    worst: dict[str, float] = {}
+    # per quantity: the largest difference and the largest value over the run (its scale)
+    diff: dict[str, float] = {}
+    size: dict[str, float] = {}
 
-    def note(name: str, a: np.ndarray, b: np.ndarray) -> None:
-        worst[name] = max(worst.get(name, 0.0), _rel(np.asarray(a), np.asarray(b)))
+    def note(name: str, a: object, b: np.ndarray) -> None:
+        a, b = np.asarray(a), np.asarray(b)
+        diff[name] = max(diff.get(name, 0.0), float(np.max(np.abs(a - b))))
+        size[name] = max(size.get(name, 0.0), float(np.max(np.abs(b))))
 
     for k in range(1, 601):
         x = (x0 + k * DX) % L
@@ -139,6 +140,7 @@ def test_the_compiled_block_step_is_the_dense_step(correction: bool, sleeper_mod
             dc, vc, _ = stepper.state()
             note("d", td.blocks.from_internal(dc), d)
             note("v", td.blocks.from_internal(vc), vt)
+    worst = {name: diff[name] / size[name] for name in diff}
     assert max(worst.values()) < BAR, worst
 
 

@@ -31,6 +31,7 @@ __all__ = [
     "PassageLoop",
     "TangentialSolution",
     "TrackOperator",
+    "TrackStepper",
     "TransientStepper",
     "__version__",
     "archard_wear",
