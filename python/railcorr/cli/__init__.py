@@ -23,6 +23,7 @@ _COMMAND_MODULES = (
     "railcorr.cli.surface",
     "railcorr.cli.passage",
     "railcorr.cli.growth",
+    "railcorr.cli.screen",
     "railcorr.cli.report",
     "railcorr.cli.demo",
 )
