@@ -46,6 +46,7 @@ from railcorr.interaction.vehicle import (
 from railcorr.screening.cache import Cache, digest
 from railcorr.screening.contact import (
     METHOD,
+    RUN_LENGTH_M,
     ContactTransfer,
     OperatingPoint,
     measure_contact,
@@ -165,6 +166,7 @@ class Screen:
         cache: Cache | None = None,
         wheelset: BuiltWheelset | None = None,
         shortest_m: float = 0.003,
+        contact_run_length_m: float = RUN_LENGTH_M,
         progress: bool = False,
     ) -> None:
         self.case = case
@@ -195,7 +197,9 @@ class Screen:
         self.operating_points = [self._operating_point(i) for i in range(sp.size)]
         self.timings_s["operating_point"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        self.contacts = [self._contact(r, shortest_m, progress) for r in (0, 1)]
+        self.contacts = [
+            self._contact(r, shortest_m, contact_run_length_m, progress) for r in (0, 1)
+        ]
         self.timings_s["contact"] = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ the models
@@ -308,7 +312,9 @@ class Screen:
             for r in (0, 1)
         ]
 
-    def _contact(self, r: int, shortest_m: float, progress: bool) -> ContactTransfer:
+    def _contact(
+        self, r: int, shortest_m: float, run_length_m: float, progress: bool
+    ) -> ContactTransfer:
         ops = [o[r] for o in self.operating_points]
         op = OperatingPoint(
             float(np.mean([o.normal_force_N for o in ops])),
@@ -326,6 +332,7 @@ class Screen:
             "lateral_nodes_m": list(c.rails.lateral_nodes_m),
             "operating_point": [op.normal_force_N, op.creepage_x, op.creepage_y, op.spin_per_m],
             "shortest_m": shortest_m,
+            "run_length_m": run_length_m,
         }
         key = digest(inputs)
         got = self.cache.load_arrays("contact", key)
@@ -337,7 +344,7 @@ class Screen:
                 "(cached for the next screens)",
                 file=sys.stderr,
             )
-        ct = measure_contact(c, op, shortest_m)
+        ct = measure_contact(c, op, shortest_m, run_length_m=run_length_m)
         self.cache.save_arrays("contact", key, ct.to_arrays())
         return ct
 

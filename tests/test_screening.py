@@ -1,0 +1,345 @@
+"""The linear screening model (railcorr.screening): each transfer function against a closed form
+in a limit, a sign/factor test, and the screening W against `railcorr run` (docs/screening.md)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from threadpoolctl import threadpool_limits
+
+from railcorr.case import Case
+from railcorr.contact.fastsim import HertzNormal
+from railcorr.contact.kernel import ContactMesh, PotentialArea, hertz_for, solve_normal
+from railcorr.growth import run_growth
+from railcorr.interaction import Passage
+from railcorr.interaction.vehicle import flexible_wheelset
+from railcorr.screening import Cache, Screen, ScreenSettings, Terms
+from railcorr.screening.contact import OperatingPoint, measure_contact
+from railcorr.screening.filters import WEIGHTS, ellipse_average, ellipse_average_numeric
+from railcorr.screening.model import solve_loop
+from railcorr.screening.track import MovingTrack
+from railcorr.screening.wheelset import WheelsetReceptance, at_speed
+from railcorr.track import CyclicTrack, TrackParameters
+from railcorr.wheelset import WheelsetConfig, build_wheelset
+
+#: A short, fast case: rigid wheelset, Hertz + FASTSIM at 2 mm, four bays (2.4 m).
+SHORT = {
+    "vehicle": {"wheelset": "rigid", "speed_kmh": 100.0},
+    "track": {"n_bays": 4},
+    "contact": {"model": "hertz-fastsim", "element_size_m": 2e-3},
+    "run": {"run_in_m": 7.2, "passages": 1},
+}
+COARSE_WHEELSET = {
+    "max_harmonic": 2,
+    "mesh_size_m": 0.04,
+    "corner_mesh_size_m": 0.01,
+    "max_frequency_Hz": 1500.0,
+}
+
+
+def _case(**sections: dict[str, Any]) -> Case:
+    doc: dict[str, dict[str, Any]] = {k: dict(v) for k, v in SHORT.items()}
+    for name, table in sections.items():
+        doc[name] = {**doc.get(name, {}), **table}
+    return Case.from_dict(doc)
+
+
+@pytest.fixture(scope="module")
+def coarse_wheelset() -> Any:
+    return build_wheelset(WheelsetConfig.from_dict(COARSE_WHEELSET))
+
+
+# ------------------------------------------------------------------ the contact filter
+@pytest.mark.parametrize("weight", list(WEIGHTS))
+def test_contact_filter_closed_forms_are_the_ellipse_averages(weight: str) -> None:
+    """Eqs S2a–S2c against quadrature over the ellipse (any a/b: the average depends on ka)."""
+    for ka in (0.05, 0.7, 2.0, math.pi, 5.5, 11.0):
+        for ratio in (0.4, 1.0, 2.5):
+            exact = ellipse_average_numeric(ka, weight, semi_axis_ratio=ratio)
+            assert ellipse_average(ka, weight) == pytest.approx(exact, abs=1e-10)
+    assert ellipse_average(0.0, weight) == 1.0
+
+
+def test_kalker_normal_force_filters_the_roughness_with_the_punch_weight() -> None:
+    """Kalker's normal solution (the kernel, static) under a small sinusoid at fixed approach:
+    ΔN = −k_N sinc(ka) r̂ (eq S2a, the flat punch's weight by reciprocity), not the Hertz
+    pressure's nor the area's weight. Measured within 1.5 % of k_N r̂ for ka ≤ 2."""
+    case = Case.from_toml(None)
+    c = case.contact
+    hz = hertz_for(c.geometry, c.material, normal_force_N=100e3)
+    mesh = ContactMesh(PotentialArea.from_hertz(0.5e-3, hz, margin=1.3), c.material)
+    h0 = mesh.undeformed_distance(c.geometry)
+    base = solve_normal(mesh, h0, normal_force_N=100e3, tol=1e-10)
+    delta = base.approach_m
+    dd = 1e-8
+    kN = (
+        solve_normal(mesh, h0, approach_m=delta + dd, tol=1e-10).normal_force_N
+        - solve_normal(mesh, h0, approach_m=delta - dd, tol=1e-10).normal_force_N
+    ) / (2 * dd)
+    a = hz.semi_axis_x_m
+    amp = 5e-9
+    for lam in (0.12, 0.06, 0.035, 0.025):
+        k = 2 * math.pi / lam
+        got = 0j
+        for phase, w in ((0.0, 1.0), (0.5 * math.pi, 1j)):
+            # a crest (z > 0) reduces the undeformed distance: h = h0 − z
+            h = h0 - amp * np.cos(k * mesh.x + phase)
+            dN = solve_normal(mesh, h, approach_m=delta, tol=1e-10).normal_force_N
+            got += w * (dN - base.normal_force_N)
+        f = got / (kN * amp)
+        punch = float(ellipse_average(k * a, "punch"))
+        assert abs(f - punch) < 0.015 * abs(punch), (lam, f, punch)
+        if k * a > 0.8:
+            assert abs(f - float(ellipse_average(k * a, "pressure"))) > 0.03
+
+
+# ------------------------------------------------------------------ the contact's response
+@pytest.fixture(scope="module")
+def fastsim_transfer() -> Any:
+    case = _case()
+    op = OperatingPoint(100e3, 0.002, 0.0, 0.0)
+    return case, op, measure_contact(case, op, 0.02, run_length_m=1.0)
+
+
+def _steady_fastsim(case: Case, N: float, xi: float) -> float:
+    from railcorr.interaction.contacts import HertzFastsimWheel
+    from railcorr.surface import RailSurface
+
+    w = HertzFastsimWheel(case.contact, N, case.wear, case.step_m)
+    w.attach(RailSurface.flat(1.0, case.rail_spacing_m, case.rails.lateral_nodes_m))
+    o = None
+    for _ in range(80):
+        o = w.step(
+            0,
+            0.0,
+            approach_m=None,
+            normal_force_N=N,
+            creepage_x=xi,
+            creepage_y=0.0,
+            spin_per_m=0.0,
+            want_wear=False,
+        )
+    assert o is not None
+    return float(o.force_x_N)
+
+
+def test_non_steady_response_tends_to_the_steady_creep_curve_slope(fastsim_transfer: Any) -> None:
+    """T_ξ and T_N at the longest line (λ = 1 m, ka = 0.05) against central differences of the
+    steady creep curve F_x(ξ, N): within 0.5 % (the non-steady lag is O(ka))."""
+    case, op, ct = fastsim_transfer
+    i = int(np.argmax(ct.wavelength_m))
+    h = 2e-5
+    dFdxi = (_steady_fastsim(case, op.normal_force_N, op.creepage_x + h)
+             - _steady_fastsim(case, op.normal_force_N, op.creepage_x - h)) / (2 * h)
+    dN = 200.0
+    dFdN = (_steady_fastsim(case, op.normal_force_N + dN, op.creepage_x)
+            - _steady_fastsim(case, op.normal_force_N - dN, op.creepage_x)) / (2 * dN)
+    assert ct.force[i, 0, 1] == pytest.approx(dFdxi, rel=5e-3)
+    assert ct.force[i, 0, 0] == pytest.approx(dFdN, rel=5e-3)
+    assert dFdxi < 0.0  # ξ > 0 pulls the wheel back harder
+    # the lag grows with ka: the phase moves away from 180° towards shorter wavelengths
+    ph = np.degrees(np.angle(ct.force[:, 0, 1]))
+    assert abs(abs(ph[i]) - 180.0) < 1.0 and abs(abs(ph[-1]) - 180.0) > 20.0
+
+
+def test_hertz_contact_sees_the_rail_at_its_centre(fastsim_transfer: Any) -> None:
+    """Hertz's normal compliance is 2δ/(3N) (k_H = 3N/(2δ)) at every wavelength, its filter
+    exactly 1 (the time domain reads z at the centre), and it has no direct rail term."""
+    case, op, ct = fastsim_transfer
+    hz = HertzNormal(case.contact.geometry, case.contact.material).state(op.normal_force_N)
+    kH = 1.5 * op.normal_force_N / hz.approach_m
+    np.testing.assert_allclose(1.0 / ct.approach[:, 0], kH, rtol=2e-4)
+    assert np.all(ct.approach[:, 3] == -1.0)
+    assert np.all(ct.force[:, :, 3] == 0.0) and np.all(ct.wear[:, 3] == 0.0)
+
+
+def test_zero_creepage_gives_no_tangential_wear(fastsim_transfer: Any) -> None:
+    """Rolling without creepage: no slip, hence no Archard wear to first order (the slip of a
+    perturbation around ξ = 0 is |Δξ|-like: its wear has no fundamental), no creep force from
+    the load; with ξ = 0.2 % the same runs wear."""
+    case, op, ct = fastsim_transfer
+    zero = measure_contact(case, OperatingPoint(100e3, 0.0, 0.0, 0.0), 0.02, run_length_m=1.0)
+    scale = np.abs(ct.wear[:, :3] * np.array([op.normal_force_N, 1e-3, 1e-3])).max()
+    assert scale > 0.0
+    got = np.abs(zero.wear[:, :3] * np.array([op.normal_force_N, 1e-3, 1e-3])).max()
+    assert got < 1e-6 * scale
+    assert zero.mean_wear_m == 0.0 and abs(zero.mean_force_x_N) < 1e-6
+    assert np.abs(zero.force[:, 0, 0]).max() < 1e-9
+
+
+# ------------------------------------------------------------------ the structures
+def test_moving_track_at_rest_is_the_bay_average_of_the_receptance() -> None:
+    """Eq S8 at V = 0 against the track's own receptance averaged over 48 positions of a bay
+    (load on rail 0, response on both rails): within 1e-4 of the point receptance."""
+    tr = CyclicTrack(TrackParameters())
+    mt = MovingTrack(tr)
+    f = np.array([30.0, 77.0, 268.0, 700.0, 1500.0])
+    got = mt.receptance(2 * np.pi * f, 0.0).alpha
+    xs = (np.arange(48) + 0.5) / 48 * tr.params.sleeper_spacing_m
+    for rr in (0, 1):
+        ref = np.mean(
+            [tr.receptance(f, [x], [x], load="single", response_rail=rr)[:, 0, 0] for x in xs],
+            axis=0,
+        )
+        np.testing.assert_array_less(np.abs(got[:, rr, 0] - ref), 1e-4 * np.abs(got[:, 0, 0]))
+
+
+def test_rail_bending_creepage_of_the_moving_load_has_the_beam_sign_and_size() -> None:
+    """The sign/factor test of the creepage loop's rail term: under the moving static loads the
+    rail surface's motion −h ψ̇/V (eqs S9, S16) is h w″ at the load, negative (the compressed top
+    fibre moves back towards the load) and within 3 % of the beam on pads and ballast in series,
+    −hF/(4βEI) (the time domain: −2.2 % of it, docs/interaction.md). A lost factor ½ on the
+    modal flexibilities or a wrong sign of the convective term would miss by far."""
+    p = TrackParameters()
+    tr = CyclicTrack(p)
+    mt = MovingTrack(tr)
+    V = 142.0 / 3.6
+    F = 100e3
+    rec = mt.receptance(np.array([2 * np.pi * 1e-3]), V)
+    xi = -p.rail_head_height_m * float(np.real(rec.psi_dot[0, 0, :].sum())) * F / V
+    kp, kb = p.railpad_stiffness_N_m, p.ballast_stiffness_N_m
+    k_f = kp * kb / (kp + kb) / p.sleeper_spacing_m
+    EI = p.rail.bending_stiffness_N_m2
+    beta = (k_f / (4 * EI)) ** 0.25
+    ref = -p.rail_head_height_m * F / (4 * beta * EI)
+    assert xi < 0.0
+    assert xi == pytest.approx(ref, rel=0.03)
+    # it grows with the head height, not with the speed (−h ψ̇/V = h w″)
+    rec2 = mt.receptance(np.array([2 * np.pi * 1e-3]), 2 * V)
+    xi2 = -p.rail_head_height_m * float(np.real(rec2.psi_dot[0, 0, :].sum())) * F / (2 * V)
+    assert xi2 == pytest.approx(xi, rel=0.02)
+
+
+def test_wheelset_receptance_and_speed_shift(coarse_wheelset: Any) -> None:
+    """The eigen-decomposition equals direct solves of s²M + sC + K; the wheelset moved to
+    another speed (eq 3's Ω terms) equals railcorr's own at that speed."""
+    case = _case(vehicle={"wheelset": "flexible"})
+    v1 = case.vehicle
+    v2 = type(v1)(**{**v1.to_dict(), "speed_kmh": 190.0})
+    ws1, ws2 = flexible_wheelset(coarse_wheelset, v1), flexible_wheelset(coarse_wheelset, v2)
+    moved = at_speed(ws1, coarse_wheelset.model, v1.speed_kmh, 190.0)
+    for name in ("C", "K", "f0", "Phi_conv"):
+        np.testing.assert_allclose(getattr(moved, name), getattr(ws2, name), atol=1e-9 * np.abs(getattr(ws2, name)).max())
+    wr = WheelsetReceptance(moved)
+    s = 2j * np.pi * np.array([33.0, 361.0, 1200.0])
+    Hu, Hc = wr.receptance(s)
+    for j, sj in enumerate(s):
+        Z = sj * sj * ws2.M + sj * ws2.C + ws2.K
+        q = np.linalg.solve(Z, ws2.B)
+        np.testing.assert_allclose(Hu[j], ws2.Phi @ q, atol=1e-8 * np.abs(ws2.Phi @ q).max())
+        np.testing.assert_allclose(Hc[j], ws2.Phi_conv @ q, atol=1e-8 * np.abs(ws2.Phi_conv @ q).max())
+
+
+# ------------------------------------------------------------------ the loop
+def test_rigid_structures_leave_the_hertz_contact_alone() -> None:
+    """With a rigid track and a rigid wheelset (zero receptances) the loop is the contact alone:
+    ΔN = k_N f r̂ (eq S13), no creepage, ΔF_x = T_N ΔN + T_r r̂ and ŵ = W_N ΔN + W_r r̂; with
+    independent rails nothing crosses."""
+    n = 3
+    rng = np.random.default_rng(0)
+    contact = []
+    for _ in (0, 1):
+        force = rng.normal(size=(n, 2, 4)) + 1j * rng.normal(size=(n, 2, 4))
+        wear = rng.normal(size=(n, 4)) + 1j * rng.normal(size=(n, 4))
+        appr = np.zeros((n, 4), dtype=complex)
+        appr[:, 0] = 1.0 / 1.46e9
+        appr[:, 3] = -(0.5 + 0.1j * rng.normal(size=n))
+        contact.append((force, wear, appr))
+    z6 = np.zeros((n, 6, 6), dtype=complex)
+    z2 = np.zeros((n, 2, 2), dtype=complex)
+    ones = np.ones(n, dtype=complex)
+    for ex in ("same", "independent"):
+        res = solve_loop(z6, z6, z2, z2, contact, Dop=1j * ones, Aop=ones, speed_m_s=30.0,
+                         head_height_m=0.09, excitation=ex)
+        for r in (0, 1):
+            force, wear, appr = contact[r]
+            N = -appr[:, 3] / appr[:, 0]
+            np.testing.assert_allclose(res["normal_force"][r], N, rtol=1e-12)
+            np.testing.assert_allclose(res["creepage_x"][r], 0.0, atol=1e-20)
+            np.testing.assert_allclose(res["force_x"][r], force[:, 0, 0] * N + force[:, 0, 3], rtol=1e-12)
+            np.testing.assert_allclose(res["wear"][r], wear[:, 0] * N + wear[:, 3], rtol=1e-12)
+
+
+def test_the_wear_phase_convention() -> None:
+    """W in anti-phase with the roughness (wear in the troughs, ±180°) grows: γ = ln|1 − W| > 0;
+    in phase (0°) decays (docs/conventions.md; the same reading as railcorr run's)."""
+    from railcorr.screening.results import _deg
+
+    for W, grows in ((-1e-6, True), (1e-6, False), (1e-6j, False), (-1e-6 + 1e-6j, True)):
+        g = 0.5 * np.log1p(-2 * np.real(W) + abs(W) ** 2)
+        assert (g > 0) == grows
+    assert abs(_deg(np.array([-1e-6]))[0]) == 180.0
+
+
+# ------------------------------------------------------------------ against the time domain
+def _multisine_case(tmp: Path, lines: list[int], amp: float, **sections: dict[str, Any]) -> Case:
+    """The short case with a sum of sinusoids of amplitude ``amp`` on the lines (both rails)."""
+    case = _case(**sections)
+    L = case.track.length_m
+    dx = case.rail_spacing_m
+    x = np.arange(round(L / dx)) * dx
+    ph = np.random.default_rng(1).uniform(0, 2 * np.pi, len(lines))
+    z = sum(amp * np.cos(2 * np.pi * m * x / L + p) for m, p in zip(lines, ph, strict=True))
+    prof = tmp / "profile.csv"
+    np.savetxt(prof, np.column_stack([x, z]), delimiter=",", header="x_m,z_m", comments="")
+    doc = case.to_dict()
+    doc["irregularity"] = {"kind": "file", "path_rail0": str(prof), "same_on_both_rails": True}
+    return Case.from_dict(doc)
+
+
+def _time_domain_W(case: Case, out: Path, lines: list[int], wheelset: Any = None) -> np.ndarray:
+    res = run_growth(case, out, passage=Passage(case, wheelset=wheelset))
+    W = np.zeros((2, len(lines)), dtype=complex)
+    for r in (0, 1):
+        P = np.fft.rfft(res.profiles[0, r])
+        Wf = np.fft.rfft(res.wear[0, r])
+        W[r] = [Wf[m] / P[m] for m in lines]
+    return W
+
+
+#: Lines of the 2.4 m track: 267, 104 and 38.7 mm, none on (or beating with each other through)
+#: a sleeper harmonic (m ≡ 0 mod 4 and pairwise differences ≢ 0 mod 4).
+LINES = [9, 23, 62]
+
+
+def test_screening_W_against_railcorr_run_hertz_fastsim(tmp_path: Path) -> None:
+    """W of the linear model against one passage of `railcorr run` (rigid wheelset, Hertz +
+    FASTSIM, 2.4 m track, run-in 3 laps, 0.1 µm on three lines at 100 km/h): magnitude within
+    5 %, phase within 3°, both rails. Measured (21 Dec, this case): 1.0–3.2 %, ≤ 0.6°."""
+    case = _multisine_case(tmp_path, LINES, 1e-7)
+    with threadpool_limits(1):
+        Wtd = _time_domain_W(case, tmp_path / "run.nc", LINES)
+        scr = Screen(case, np.array([case.vehicle.speed_kmh]), cache=Cache(tmp_path / "c"),
+                     shortest_m=0.03, contact_run_length_m=0.5)
+        Ws = scr.transfer(np.array([case.track.length_m / m for m in LINES])).wear[0]
+    ratio = Ws / Wtd
+    assert np.all(np.abs(np.abs(ratio) - 1.0) < 0.05), np.abs(ratio)
+    assert np.all(np.abs(np.degrees(np.angle(ratio))) < 3.0), np.degrees(np.angle(ratio))
+    # the linear model's parts: switching off the rail's rotation moves W (it is in the loop)
+    scr2 = Screen(case, np.array([case.vehicle.speed_kmh]), cache=Cache(tmp_path / "c"),
+                  shortest_m=0.03, contact_run_length_m=0.5,
+                  settings=ScreenSettings(terms=Terms(rail_rotation=False)))
+    W2 = scr2.transfer(np.array([case.track.length_m / m for m in LINES])).wear[0]
+    assert np.max(np.abs(W2 / Ws - 1.0)) > 0.01
+
+
+@pytest.mark.slow
+def test_screening_W_against_railcorr_run_kalker_flexible(tmp_path: Path, coarse_wheelset: Any) -> None:
+    """The same with Kalker's contact (1 mm) and the flexible rotating (coarse) wheelset: the
+    non-Hertzian patch's direct terms and the wheel's longitudinal motion are in the loop."""
+    case = _multisine_case(
+        tmp_path, LINES, 1e-7, vehicle={"wheelset": "flexible"},
+        contact={"model": "kalker", "element_size_m": 1e-3}, run={"run_in_m": 12.0},
+    )
+    with threadpool_limits(1):
+        Wtd = _time_domain_W(case, tmp_path / "run.nc", LINES, coarse_wheelset)
+        scr = Screen(case, np.array([case.vehicle.speed_kmh]), cache=Cache(tmp_path / "c"),
+                     wheelset=coarse_wheelset, shortest_m=0.03, contact_run_length_m=0.5)
+        Ws = scr.transfer(np.array([case.track.length_m / m for m in LINES])).wear[0]
+    ratio = Ws / Wtd
+    assert np.all(np.abs(np.abs(ratio) - 1.0) < 0.08), np.abs(ratio)
+    assert np.all(np.abs(np.degrees(np.angle(ratio))) < 5.0), np.degrees(np.angle(ratio))
