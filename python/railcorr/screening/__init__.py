@@ -16,6 +16,7 @@ growth → screening → study).
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import asdict
 from typing import Any
@@ -33,6 +34,7 @@ from railcorr.screening.model import (
     ScreenSettings,
     Terms,
     Transfer,
+    growth_rate,
 )
 from railcorr.screening.results import ScreenResult
 from railcorr.spectra import BandGrid
@@ -49,6 +51,16 @@ def band_subpoints(grid: BandGrid, n: int) -> FloatArray:
     return np.asarray(np.exp(lo[None, :] + t[:, None] * (hi - lo)[None, :]))
 
 
+def single_threaded_blas() -> contextlib.AbstractContextManager[Any]:
+    """One BLAS thread inside (threadpoolctl, when installed): the screen's matrices are small
+    (6 × 6 and 2 × 2 per wavenumber) and threads only spin on a shared machine."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # an optional speed-up, not a dependency
+        return contextlib.nullcontext()
+    return threadpool_limits(1)
+
+
 def screen(
     case: Case,
     speeds_kmh: FloatArray,
@@ -60,14 +72,12 @@ def screen(
 ) -> ScreenResult:
     """Growth rate and wear phase per 1/24-octave band (``railcorr.growth.growth_bands`` of the
     case's track and rail grid) and speed, both rails, with every transfer function."""
-    from threadpoolctl import threadpool_limits
-
     t0 = time.perf_counter()
     st = settings if settings is not None else ScreenSettings()
     grid = growth_bands(case.track.length_m, case.rail_spacing_m)
     sub = band_subpoints(grid, st.band_subpoints)  # (n_sub, bands)
     # small dense matrices everywhere: threaded BLAS only spins on a shared machine
-    with threadpool_limits(1):
+    with single_threaded_blas():
         scr = Screen(
             case,
             speeds_kmh,
@@ -89,7 +99,7 @@ def screen(
 
     W = tr.wear.reshape(nv, 2, ns, nb)
     # eq S1 per band: the energetic mean of |1 − W|² over the band (a flat roughness density)
-    gamma = 0.5 * np.log1p(np.mean(-2.0 * W.real + np.abs(W) ** 2, axis=2))
+    gamma = growth_rate(W, axis=2)
     cplx = {
         "contact_filter": band(tr.contact_filter),
         "normal_force": band(tr.normal_force),
@@ -190,8 +200,9 @@ __all__ = [
     "Terms",
     "Transfer",
     "band_subpoints",
+    "growth_rate",
     "map_lines",
     "measure_contact",
     "screen",
+    "single_threaded_blas",
 ]
-

@@ -82,7 +82,7 @@ class Cache:
         p = self._path(kind, key, "pickle")
         try:
             with open(p, "rb") as fh:
-                obj = pickle.load(fh)  # noqa: S301 - the cache's own files only
+                obj = pickle.load(fh)
         except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError):
             self.misses.append(kind)
             return None

@@ -173,18 +173,20 @@ class ContactTransfer:
         return interp(self.force), interp(self.wear), interp(self.approach)
 
 
-def line_numbers(run_steps: int, step_m: float, shortest_m: float, semi_axis_m: float) -> FloatArray:
+def line_numbers(
+    run_steps: int, step_m: float, shortest_m: float, semi_axis_m: float
+) -> FloatArray:
     """Odd line numbers m of the multisine (λ = L_run/m ≥ ``shortest_m``), spaced by
     LINE_RATIO in ka up to ka = 2 and by at most LINE_DKA beyond."""
     L = run_steps * step_m
-    m_max = int(math.floor(L / shortest_m))
+    m_max = math.floor(L / shortest_m)
     out: list[int] = []
     m = 1
     while m <= m_max:
         out.append(m)
         ka = 2.0 * math.pi * m / L * semi_axis_m
         dka = min(ka * (LINE_RATIO - 1.0), LINE_DKA)
-        nxt = m + max(2, int(round(dka / (2.0 * math.pi / L * semi_axis_m))))
+        nxt = m + max(2, round(dka / (2.0 * math.pi / L * semi_axis_m)))
         m = nxt + (1 - nxt % 2)  # odd
     return np.array(out, dtype=np.int64)
 
@@ -210,7 +212,7 @@ def measure_contact(
     step = case.step_m
     nodes = case.rails.nodes_per_element if model == "kalker" else 0
     spacing = case.rail_spacing_m
-    P = int(round(run_length_m / step))
+    P = round(run_length_m / step)
     L = P * step
     hz = HertzNormal(case.contact.geometry, case.contact.material).state(op.normal_force_N)
     a = hz.semi_axis_x_m
@@ -219,7 +221,7 @@ def measure_contact(
     n_in = 4 if model == "kalker" else 3
     y = np.asarray(case.rails.lateral_nodes_m, dtype=float)
     j0 = int(np.argmin(np.abs(y)))
-    nx = int(round(L / spacing))
+    nx = round(L / spacing)
     x_rail = np.arange(nx) * spacing
     rng = np.random.default_rng(seed)
     scales = (
@@ -231,7 +233,7 @@ def measure_contact(
     force = np.zeros((m.size, 2, 4), dtype=complex)
     wear = np.zeros((m.size, 4), dtype=complex)
     appr = np.zeros((m.size, 4), dtype=complex)
-    n_warm = int(round(WARM_UP_M / step))
+    n_warm = round(WARM_UP_M / step)
     means = (0.0, 0.0, 0.0)
     for i_in in range(n_in):
         phases = rng.uniform(0.0, 2.0 * math.pi, m.size)

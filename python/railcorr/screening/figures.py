@@ -104,8 +104,10 @@ def draw_map(res: ScreenResult, ax: Any, *, rail: int = 0, overlay: Overlay | No
 
     ax = plotting.axes(ax, figsize=(8.0, 5.5))
     g = res.growth_rate[:, rail, :]
-    vals = res.growth_rate if overlay is None else np.concatenate(
-        [res.growth_rate.ravel(), overlay.growth_rate]
+    vals = (
+        res.growth_rate
+        if overlay is None
+        else np.concatenate([res.growth_rate.ravel(), overlay.growth_rate])
     )
     norm = _norm(vals)
     mesh = ax.pcolormesh(
@@ -126,7 +128,9 @@ def draw_map(res: ScreenResult, ax: Any, *, rail: int = 0, overlay: Overlay | No
             return
         ax.plot(v[ok], lam[ok], lw=0.9, **kw)
         i = int(np.flatnonzero(ok)[-1])
-        ax.annotate(label, (v[i], lam[i]), fontsize=7, ha="right", va="bottom", color=kw.get("color"))
+        ax.annotate(
+            label, (v[i], lam[i]), fontsize=7, ha="right", va="bottom", color=kw.get("color")
+        )
 
     d = L.get("sleeper_spacing_m")
     if d:
@@ -140,11 +144,18 @@ def draw_map(res: ScreenResult, ax: Any, *, rail: int = 0, overlay: Overlay | No
                     va="bottom",
                 )
     if L.get("pinned_pinned_Hz"):
-        curve(L["pinned_pinned_Hz"], f"pinned–pinned {L['pinned_pinned_Hz']:.0f} Hz", color="k", ls="--")
+        curve(
+            L["pinned_pinned_Hz"],
+            f"pinned–pinned {L['pinned_pinned_Hz']:.0f} Hz",
+            color="k",
+            ls="--",
+        )
     if L.get("sleeper_Hz"):
         curve(L["sleeper_Hz"], f"sleeper {L['sleeper_Hz']:.0f} Hz", color="0.35", ls="-.")
     for c in L.get("campbell_crossings", []):
-        curve(c["f_Hz"], f"{c['label'].split(' ')[0]} {c['f_Hz']:.0f} Hz", color="tab:green", ls="--")
+        curve(
+            c["f_Hz"], f"{c['label'].split(' ')[0]} {c['f_Hz']:.0f} Hz", color="tab:green", ls="--"
+        )
         if lo <= c["wavelength_m"] <= hi:
             ax.plot([c["speed_kmh"]], [c["wavelength_m"]], "o", mfc="none", mec="tab:green", ms=7)
     if "corrugation_wavelength_m" in L:
@@ -290,8 +301,7 @@ def write_set(res: ScreenResult, path: Path, *, overlay: Overlay | None = None) 
         ax.set_xlabel("Re (wear per roughness, in phase)")
         ax.set_ylabel("Im")
         ax.set_title(
-            f"{RAIL_NAMES[r]}: parts of W at {lam[ib] * 1e3:.1f} mm, "
-            f"{res.speed_kmh[iv]:.0f} km/h",
+            f"{RAIL_NAMES[r]}: parts of W at {lam[ib] * 1e3:.1f} mm, {res.speed_kmh[iv]:.0f} km/h",
             fontsize=9,
         )
         ax.legend(fontsize=7, loc="upper right")

@@ -45,7 +45,7 @@ def ellipse_average(ka: ArrayLike, weight: str = "punch") -> FloatArray:
 
 
 def ellipse_average_numeric(
-    ka: float, weight: str = "punch", *, semi_axis_ratio: float = 0.7, n: int = 400
+    ka: float, weight: str = "punch", *, semi_axis_ratio: float = 0.7, n: int = 96
 ) -> float:
     """The same average by quadrature over the ellipse in the coordinates x = a sin u,
     y = b cos u sin v (u, v ∈ (−π/2, π/2); Gauss–Legendre in both), in which the weight times the

@@ -29,7 +29,6 @@ import math
 import sys
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -148,8 +147,14 @@ class Transfer:
     wear_terms: ComplexArray  # (speed, rail, wavelength, term) parts of W (WEAR_TERMS)
 
 
-def _track_params_key(case: Case) -> Any:
-    return case.track.to_dict()
+def growth_rate(W: ComplexArray, axis: int | None = None) -> FloatArray:
+    """γ = ln|1 − W| per passage (eq S1); over ``axis`` the energetic mean ½ ln⟨|1 − W|²⟩ (a flat
+    roughness density across a band). Computed as ½ log1p(−2 Re W + |W|²): W is ~1e-6."""
+    z = np.asarray(W, dtype=complex)
+    q = -2.0 * z.real + np.abs(z) ** 2
+    if axis is not None:
+        q = np.mean(q, axis=axis)
+    return np.asarray(0.5 * np.log1p(q))
 
 
 class Screen:
@@ -407,11 +412,11 @@ class Screen:
             l = c.step_m
             dt: float | None = l / V
             z = np.exp(-1j * k * l)
-            Dop = (1.0 - z) / l  # eq S14: the step's difference of the displacement
-            Aop = 0.5 * (1.0 + z)  # the step's mean of a velocity
+            Dop: ComplexArray = np.asarray((1.0 - z) / l)  # eq S14: the step's difference
+            Aop: ComplexArray = np.asarray(0.5 * (1.0 + z))  # the step's mean of a velocity
         else:
             dt = None
-            Dop = 1j * k
+            Dop = np.asarray(1j * k, dtype=complex)
             Aop = np.ones(n, dtype=complex)
         s = laplace(w, dt)
         Hu, Hc = self.receptances[iv].receptance(s)  # eq S3
@@ -514,7 +519,9 @@ def solve_loop(
             E[:, row, row] += 1.0
             if T.patch:
                 R[:, row, r] = Tr
-    X = np.linalg.solve(E, R)  # eq S15: (n, 6, 2) per unit roughness on rail 0, 1
+    X: ComplexArray = np.asarray(
+        np.linalg.solve(E, R), dtype=complex
+    )  # eq S15: (n, 6, 2) per unit roughness on rail 0, 1
 
     def combine(a: ComplexArray) -> ComplexArray:
         """(n, 2 rails, 2 roughness columns) → (2, n) by the excitation."""

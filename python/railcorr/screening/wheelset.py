@@ -86,9 +86,7 @@ class WheelsetReceptance:
         ws = self.dynamics
         for f in (7.0, 95.0, 730.0):
             s = 2j * math.pi * f
-            direct = np.vstack([ws.Phi, ws.Phi_conv]) @ np.linalg.solve(
-                s * s * M + s * C + K, ws.B
-            )
+            direct = np.vstack([ws.Phi, ws.Phi_conv]) @ np.linalg.solve(s * s * M + s * C + K, ws.B)
             got = self._eval(np.array([s]))[0]
             err = np.max(np.abs(got - direct)) / np.max(np.abs(direct))
             if not err < 1e-6:
