@@ -411,3 +411,103 @@ def test_screening_W_against_railcorr_run_kalker_flexible(
     ratio = Ws / Wtd
     assert np.all(np.abs(np.abs(ratio) - 1.0) < 0.08), np.abs(ratio)
     assert np.all(np.abs(np.degrees(np.angle(ratio))) < 5.0), np.degrees(np.angle(ratio))
+
+
+def test_rigid_structures_and_measured_hertz_contact_give_the_hertz_stiffness(
+    fastsim_transfer: Any,
+) -> None:
+    """A rigid track and a rigid wheelset (zero receptances) with railcorr's own Hertz + FASTSIM
+    contact: ΔN/r̂ is Hertz's linearised stiffness 3N/(2δ) at every wavelength (closed form,
+    within 2e-4: the measurement's nonlinearity), no creepage, and the wear follows the load
+    alone, ŵ = W_N ΔN."""
+    case, op, ct = fastsim_transfer
+    lam = ct.wavelength_m[(ct.wavelength_m > 0.025) & (ct.wavelength_m < 0.9)]
+    contact = [ct.at(lam)] * 2
+    n = lam.size
+    z6 = np.zeros((n, 6, 6), dtype=complex)
+    z2 = np.zeros((n, 2, 2), dtype=complex)
+    k = 2 * np.pi / lam
+    res = solve_loop(
+        z6,
+        z6,
+        z2,
+        z2,
+        contact,
+        Dop=1j * k,
+        Aop=np.ones(n, dtype=complex),
+        speed_m_s=40.0,
+        head_height_m=0.09,
+        excitation="independent",
+    )
+    hz = HertzNormal(case.contact.geometry, case.contact.material).state(op.normal_force_N)
+    kH = 1.5 * op.normal_force_N / hz.approach_m
+    for r in (0, 1):
+        np.testing.assert_allclose(res["normal_force"][r], kH, rtol=2e-4)
+        assert np.all(res["creepage_x"][r] == 0.0)
+        np.testing.assert_allclose(res["wear"][r], contact[r][1][:, 0] * res["normal_force"][r])
+
+
+@pytest.mark.slow
+def test_screen_file_names_and_figures(tmp_path: Path) -> None:
+    """`railcorr screen` on a short case: SCREEN.nc holds growth_rate and wear_phase_deg over
+    (speed_kmh, rail, band) with band_centre_wavelength_m (the sweep's names) and every transfer
+    function; it loads back; the figure set is written; --json is one object; a bad speed is a
+    named error. Slow: 43 s on the loaded VM (the contacts' harmonic runs down to 6 mm, the
+    four figures)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    import xarray as xr
+
+    from railcorr.screening.results import COMPLEX, ScreenResult
+
+    case_path = tmp_path / "case.toml"
+    case_path.write_text(_case().to_toml())
+    out = tmp_path / "SCREEN.nc"
+    env = {"RAILCORR_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [
+        sys.executable,
+        "-m",
+        "railcorr",
+        "screen",
+        str(case_path),
+        "--speed-kmh",
+        "80:120:20",
+        "--out",
+        str(out),
+        "--plot",
+        str(tmp_path / "s.png"),
+        "--json",
+        "--subpoints",
+        "1",
+    ]
+    p = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, **env}, check=False)
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    assert d["speed_kmh"] == [80.0, 100.0, 120.0] and len(d["rails"]) == 2
+    ds = xr.open_dataset(out, engine="h5netcdf")
+    for name in ("growth_rate", "wear_phase_deg"):
+        assert ds[name].dims == ("speed_kmh", "rail", "band")
+    assert ds["band_centre_wavelength_m"].dims == ("band",)
+    nb = ds.sizes["band"]
+    assert ds.sizes["speed_kmh"] == 3 and ds.sizes["rail"] == 2 and nb > 100
+    for mag, ph, _, _ in COMPLEX.values():
+        assert ds[mag].dims == ds[ph].dims == ("speed_kmh", "rail", "band")
+        assert np.all(np.isfinite(ds[mag].values))
+    ds.close()
+    back = ScreenResult.load(out)
+    for r in (0, 1):
+        np.testing.assert_allclose(back.growth_rate[:, r], d["rails"][r]["growth_rate"])
+        np.testing.assert_allclose(back.wear_phase_deg[:, r], d["rails"][r]["wear_phase_deg"])
+    for f in ("s.png", "s_bands.png", "s_transfer.png", "s_terms.png"):
+        assert (tmp_path / f).stat().st_size > 10_000
+    bad = subprocess.run(
+        [*cmd[:6], "-5:10:5"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        check=False,
+    )
+    assert bad.returncode != 0 and "--speed-kmh" in bad.stderr

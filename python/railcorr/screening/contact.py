@@ -188,6 +188,9 @@ def line_numbers(
         dka = min(ka * (LINE_RATIO - 1.0), LINE_DKA)
         nxt = m + max(2, round(dka / (2.0 * math.pi / L * semi_axis_m)))
         m = nxt + (1 - nxt % 2)  # odd
+    if not out or L / out[-1] > shortest_m * (1 + 1e-9):  # reach the shortest asked
+        last = math.ceil(L / shortest_m)
+        out.append(last + (1 - last % 2))
     return np.array(out, dtype=np.int64)
 
 
