@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import pickle
 import platform
 import tempfile
 import time
@@ -27,12 +28,17 @@ def main() -> None:
     ap.add_argument("--model", default="kalker", choices=("kalker", "hertz-fastsim"))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cache-dir", help="a cache folder (default: a fresh temporary one)")
+    ap.add_argument("--wheelset-pickle", help="the case's BuiltWheelset, pickled (skips its build)")
     args = ap.parse_args()
     case = Case.from_dict({"contact": {"model": args.model}})
     speeds = np.arange(80.0, 200.0 + 1e-9, 5.0)
     root = args.cache_dir or tempfile.mkdtemp(prefix="railcorr-bench-screen-")
+    built = None
+    if args.wheelset_pickle:
+        with open(args.wheelset_pickle, "rb") as fh:
+            built = pickle.load(fh)
     t0 = time.perf_counter()
-    res = screen(case, speeds, cache=Cache(root))
+    res = screen(case, speeds, cache=Cache(root), wheelset=built)
     cold = time.perf_counter() - t0
     print(
         f"first screen (fills the cache): {cold:.1f} s  "
@@ -42,7 +48,7 @@ def main() -> None:
     walls = []
     for i in range(args.repeat):
         t0 = time.perf_counter()
-        res = screen(case, speeds, cache=Cache(root))
+        res = screen(case, speeds, cache=Cache(root), wheelset=built)
         walls.append(time.perf_counter() - t0)
         print(
             f"screen {i + 1} (cache warm): {walls[-1]:.2f} s  "
@@ -51,8 +57,9 @@ def main() -> None:
         )
     print(f"warm screen: median {np.median(walls):.2f} s, min {min(walls):.2f} s (target ≤ 10 s)")
     print(
-        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"numpy {np.__version__}, load average {os.getloadavg()[0]:.1f}"
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, numpy {np.__version__}, "
+        f"load average {os.getloadavg()[0]:.1f}"
     )
 
 

@@ -50,7 +50,7 @@ def main() -> None:
     if args.wheelset == "flexible":
         if args.wheelset_pickle:
             with open(args.wheelset_pickle, "rb") as fh:
-                built = pickle.load(fh)  # noqa: S301 - our own file
+                built = pickle.load(fh)
         else:
             from railcorr.wheelset import build_wheelset
 
@@ -85,5 +85,27 @@ def main() -> None:
         Path(args.out).write_text(json.dumps(rows, indent=1))
 
 
+def table(paths: list[str]) -> str:
+    """The markdown table of docs/screening.md from the JSON files of runs."""
+    rows = [r for p in paths for r in json.loads(Path(p).read_text())]
+    out = [
+        "| contact (l) | wheelset | V km/h | λ mm | rail | |W| screen | |W| run | ratio | Δphase |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r['contact']} ({r.get('element_size_m', 1e-3) * 1e3:g} mm) | {r['wheelset']} | "
+            f"{r['speed_kmh']:.1f} | {r['wavelength_m'] * 1e3:.1f} | {r['rail']} | "
+            f"{r['W_screen_abs']:.3g} | {r['W_run_abs']:.3g} | {r['abs_ratio']:.2f} | "
+            f"{r['phase_diff_deg']:+.1f}° |"
+        )
+    return "\n".join(out)
+
+
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if len(sys.argv) > 2 and sys.argv[1] == "--table":
+        print(table(sys.argv[2:]))
+    else:
+        main()

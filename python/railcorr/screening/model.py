@@ -193,9 +193,7 @@ class Screen:
         self.wheelsets = self._dynamics(sp)
         # the decomposition checked against direct solves at the first speed (the matrices move
         # smoothly with Ω: the same eigenvector conditioning at every speed)
-        self.receptances = [
-            WheelsetReceptance(ws, check=i == 0) for i, ws in enumerate(self.wheelsets)
-        ]
+        self.receptances = [self._receptance(i) for i in range(sp.size)]
         self.timings_s["wheelset_receptance"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         self._mean_forces: FloatArray | None = None
@@ -220,6 +218,27 @@ class Screen:
         built = build_wheelset(self.case.wheelset, progress=progress or None)
         self.cache.save_object("wheelset", key, built)
         return built
+
+    def _receptance(self, i: int) -> WheelsetReceptance:
+        """The wheelset's receptance at speed i; the flexible wheelset's eigen-decomposition is
+        cached per speed (0.7 s each on the loaded VM: most of a warm screen otherwise)."""
+        ws = self.wheelsets[i]
+        if self.built_wheelset is None:
+            return WheelsetReceptance(ws, check=i == 0)
+        key = digest(
+            {
+                "kind": "WheelsetReceptance/1",
+                "wheelset": self.case.wheelset.to_dict(),
+                "vehicle": replace(self.case.vehicle, speed_kmh=REFERENCE_SPEED_KMH).to_dict(),
+                "speed_kmh": float(self.speeds_kmh[i]),
+            }
+        )
+        got = self.cache.load_object("wheelset_receptance", key)
+        if isinstance(got, WheelsetReceptance):
+            return got
+        rec = WheelsetReceptance(ws, check=True)
+        self.cache.save_object("wheelset_receptance", key, rec)
+        return rec
 
     def _dynamics(self, speeds_kmh: FloatArray) -> list[WheelsetDynamics]:
         b = self.built_wheelset
