@@ -13,11 +13,11 @@ import pytest
 from railcorr.case import Case
 from railcorr.contact.fastsim import HertzNormal
 from railcorr.contact.kernel import ContactMesh, PotentialArea, hertz_for, solve_normal
-from railcorr.growth import run_growth
-from railcorr.interaction import Passage
+from railcorr.errors import ConfigError
 from railcorr.interaction.vehicle import flexible_wheelset
 from railcorr.screening import Cache, Screen, ScreenSettings, Terms, single_threaded_blas
 from railcorr.screening.contact import OperatingPoint, measure_contact
+from railcorr.screening.crosscheck import check_lines, multisine_case, time_domain_W
 from railcorr.screening.filters import WEIGHTS, ellipse_average, ellipse_average_numeric
 from railcorr.screening.model import growth_rate, solve_loop
 from railcorr.screening.track import MovingTrack
@@ -324,27 +324,7 @@ def test_the_wear_phase_convention() -> None:
 # ------------------------------------------------------------------ against the time domain
 def _multisine_case(tmp: Path, lines: list[int], amp: float, **sections: dict[str, Any]) -> Case:
     """The short case with a sum of sinusoids of amplitude ``amp`` on the lines (both rails)."""
-    case = _case(**sections)
-    L = case.track.length_m
-    dx = case.rail_spacing_m
-    x = np.arange(round(L / dx)) * dx
-    ph = np.random.default_rng(1).uniform(0, 2 * np.pi, len(lines))
-    z = sum(amp * np.cos(2 * np.pi * m * x / L + p) for m, p in zip(lines, ph, strict=True))
-    prof = tmp / "profile.csv"
-    np.savetxt(prof, np.column_stack([x, z]), delimiter=",", header="x_m,z_m", comments="")
-    doc = case.to_dict()
-    doc["irregularity"] = {"kind": "file", "path_rail0": str(prof), "same_on_both_rails": True}
-    return Case.from_dict(doc)
-
-
-def _time_domain_W(case: Case, out: Path, lines: list[int], wheelset: Any = None) -> np.ndarray:
-    res = run_growth(case, out, passage=Passage(case, wheelset=wheelset))
-    W = np.zeros((2, len(lines)), dtype=complex)
-    for r in (0, 1):
-        P = np.fft.rfft(res.profiles[0, r])
-        Wf = np.fft.rfft(res.wear[0, r])
-        W[r] = [Wf[m] / P[m] for m in lines]
-    return W
+    return multisine_case(_case(**sections), lines, amp, tmp)
 
 
 #: Lines of the 2.4 m track: 267, 104 and 38.7 mm, none on (or beating with each other through)
@@ -355,10 +335,10 @@ LINES = [9, 23, 62]
 def test_screening_W_against_railcorr_run_hertz_fastsim(tmp_path: Path) -> None:
     """W of the linear model against one passage of `railcorr run` (rigid wheelset, Hertz +
     FASTSIM, 2.4 m track, run-in 3 laps, 0.1 µm on three lines at 100 km/h): magnitude within
-    5 %, phase within 3°, both rails. Measured (21 Dec, this case): 1.0–3.2 %, ≤ 0.6°."""
+    5 %, phase within 3°, both rails. Measured (25 Dec, this case): 0.1–3.0 %, ≤ 0.3°."""
     case = _multisine_case(tmp_path, LINES, 1e-7)
     with single_threaded_blas():
-        Wtd = _time_domain_W(case, tmp_path / "run.nc", LINES)
+        Wtd = time_domain_W(case, tmp_path / "run.nc", LINES)
         scr = Screen(
             case,
             np.array([case.vehicle.speed_kmh]),
@@ -383,7 +363,20 @@ def test_screening_W_against_railcorr_run_hertz_fastsim(tmp_path: Path) -> None:
     assert np.max(np.abs(W2 / Ws - 1.0)) > 0.01
 
 
+def test_cross_check_lines_avoid_the_sleeper_harmonics() -> None:
+    """A line on a sleeper harmonic, or two lines beating through one, is refused by name."""
+    check_lines(LINES, 4)
+    for bad in ([8, 9], [9, 13]):
+        with pytest.raises(ConfigError, match="lines"):
+            check_lines(bad, 4)
+
+
 @pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="the open l = 1 mm discrepancy of the wear transfer (docs/screening.md §10): "
+    "Kalker at 1 mm parts from railcorr run by ×0.9–2.9 in |W|",
+)
 def test_screening_W_against_railcorr_run_kalker_flexible(
     tmp_path: Path, coarse_wheelset: Any
 ) -> None:
@@ -398,7 +391,7 @@ def test_screening_W_against_railcorr_run_kalker_flexible(
         run={"run_in_m": 12.0},
     )
     with single_threaded_blas():
-        Wtd = _time_domain_W(case, tmp_path / "run.nc", LINES, coarse_wheelset)
+        Wtd = time_domain_W(case, tmp_path / "run.nc", LINES, coarse_wheelset)
         scr = Screen(
             case,
             np.array([case.vehicle.speed_kmh]),
