@@ -375,7 +375,7 @@ def test_cross_check_lines_avoid_the_sleeper_harmonics() -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="the open l = 1 mm discrepancy of the wear transfer (docs/screening.md §10): "
-    "Kalker at 1 mm parts from railcorr run by ×0.9–2.9 in |W|",
+    "Kalker at 1 mm parts from railcorr run by ×0.5–3.8 in |W|",
 )
 def test_screening_W_against_railcorr_run_kalker_flexible(
     tmp_path: Path, coarse_wheelset: Any
