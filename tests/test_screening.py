@@ -504,3 +504,103 @@ def test_screen_file_names_and_figures(tmp_path: Path) -> None:
         check=False,
     )
     assert bad.returncode != 0 and "--speed-kmh" in bad.stderr
+
+
+def _rolled_W(
+    case: Case, op: OperatingPoint, lines: list[int], L: float, comp: float, xi_per_r: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A standalone wheel of the case rolled at a fixed approach with a structure-like
+    compliance ``comp`` over a cyclic rail of length L carrying 0.1 µm on ``lines``, its creepage
+    varying by ``xi_per_r`` per unit roughness: (ΔN/r̂, ŵ/r̂ per line, the input Δξ/r̂)."""
+    from railcorr.interaction.contacts import KalkerWheel
+    from railcorr.screening.contact import _wheel
+    from railcorr.surface import RailSurface
+    from railcorr.wear.mapping import GridToRail, LatticeToRail, RailWear
+
+    step, dx = case.step_m, case.rail_spacing_m
+    nx, P = round(L / dx), round(L / step)
+    y = np.asarray(case.rails.lateral_nodes_m)
+    j0 = int(np.argmin(np.abs(y)))
+    m = np.asarray(lines)
+    coef = 1e-7 * np.exp(0.3j * m)
+    x = np.arange(nx) * dx
+    z = np.real(np.exp(2j * np.pi * np.outer(x, m) / L) @ coef)
+    w = _wheel(case, op.normal_force_N)
+    w.attach(RailSurface.from_profile(np.zeros(nx), L, y))
+    for _ in range(80):
+        o = w.step(
+            0,
+            0.0,
+            approach_m=None,
+            normal_force_N=op.normal_force_N,
+            creepage_x=op.creepage_x,
+            creepage_y=0.0,
+            spin_per_m=0.0,
+            want_wear=False,
+        )
+    d0 = o.approach_m
+    w.attach(RailSurface.from_profile(z, L, y))
+    if isinstance(w, KalkerWheel):
+        mapper: Any = LatticeToRail(w.mesh, dx, y)
+        nodes = case.rails.nodes_per_element
+    else:
+        mapper, nodes = GridToRail(w.grid.x_m, w.grid.y_m, w.grid.element_area_m2, dx, y), 0
+    worn = RailWear(y.size, nx)
+    n_warm = 100
+    xs, Ns = [], []
+    for k in range(n_warm + P):
+        ic = ((k + 1) * nodes) % nx if nodes else 0
+        xc = ((k + 1) * step) % L
+        dxi = xi_per_r * float(np.real(np.exp(2j * np.pi * m * xc / L) @ coef))
+        o = w.step(
+            ic,
+            xc,
+            approach_m=d0 + comp * op.normal_force_N,
+            compliance_m_N=comp,
+            creepage_x=op.creepage_x + dxi,
+            creepage_y=0.0,
+            spin_per_m=0.0,
+            want_wear=k >= n_warm,
+        )
+        if k >= n_warm:
+            xs.append(xc)
+            Ns.append(o.normal_force_N)
+            mapper.add(worn, ic if nodes else xc, o.wear_m)
+    E = np.exp(-2j * np.pi * np.outer(m, xs) / L)
+    Nh = (2 / P) * (E @ np.asarray(Ns)) / coef
+    Wh = (2 / nx) * (np.exp(-2j * np.pi * np.outer(m, x) / L) @ worn.depth_m[j0]) / coef
+    return Nh, Wh, np.full(m.size, xi_per_r)
+
+
+def _check_rolled(ct: Any, rolled: tuple[np.ndarray, ...], lam: np.ndarray, comp: float) -> None:
+    N, W, xi = rolled
+    _, wear, appr = ct.at(lam)
+    Npred = -appr[:, 3] / (appr[:, 0] + comp)  # eq S13 with the compliance
+    Wpred = wear[:, 0] * Npred + wear[:, 1] * xi + wear[:, 3]  # eq S12
+    np.testing.assert_allclose(N, Npred, rtol=1e-4)
+    np.testing.assert_allclose(W, Wpred, rtol=1e-2)
+
+
+def test_contact_linearisation_reproduces_approach_controlled_rolling(
+    fastsim_transfer: Any,
+) -> None:
+    """An independent computation of the contact's part of the loop: the wheel rolled at fixed
+    approach (with compliance, as the time domain's step has it) over a rough rail with a
+    creepage multisine lays the wear the measured (force-controlled, one input at a time)
+    transfer functions predict: ΔN within 1e-4, ŵ within 1 %."""
+    case, op, ct = fastsim_transfer
+    lines, L = [3, 7, 13], 1.0
+    rolled = _rolled_W(case, op, lines, L, 2e-9, -5.0)
+    _check_rolled(ct, rolled, L / np.asarray(lines, dtype=float), 2e-9)
+
+
+def test_kalker_linearisation_reproduces_approach_controlled_rolling() -> None:
+    """The same for Kalker at l = 2 mm: the non-Hertzian filter and the patch terms T_r, W_r
+    measured at fixed load reproduce rolling at fixed approach (measured: ΔN to 5 digits, ŵ
+    within 0.5 %; docs/screening.md §10)."""
+    case = _case(contact={"model": "kalker", "element_size_m": 2e-3})
+    op = OperatingPoint(100e3, -0.00221277, 0.0, 0.0)
+    ct = measure_contact(case, op, 0.03, run_length_m=0.5)
+    lines, L = [3, 7, 13], 0.5
+    rolled = _rolled_W(case, op, lines, L, 2e-9, -5.0)
+    _check_rolled(ct, rolled, L / np.asarray(lines, dtype=float), 2e-9)
