@@ -374,8 +374,9 @@ def test_cross_check_lines_avoid_the_sleeper_harmonics() -> None:
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the open l = 1 mm discrepancy of the wear transfer (docs/screening.md §10): "
-    "Kalker at 1 mm parts from railcorr run by ×0.5–3.8 in |W|",
+    reason="the contact is linearised about the mean load, not averaged over the bay's "
+    "sleeper-periodic load cycle (docs/screening.md §10): Kalker parts from railcorr run by "
+    "×0.5–3.8 in |W|",
 )
 def test_screening_W_against_railcorr_run_kalker_flexible(
     tmp_path: Path, coarse_wheelset: Any
@@ -604,3 +605,89 @@ def test_kalker_linearisation_reproduces_approach_controlled_rolling() -> None:
     lines, L = [3, 7, 13], 0.5
     rolled = _rolled_W(case, op, lines, L, 2e-9, -5.0)
     _check_rolled(ct, rolled, L / np.asarray(lines, dtype=float), 2e-9)
+
+
+def _replay_W(case: Case, res: Any, surface: Any, r: int, N: Any, xi: Any, lines: list[int]) -> Any:
+    """Rail r's contact alone, force-controlled along the passage's positions with the load and
+    creepage series N, ξ (two laps, the second recorded): W per line."""
+    from railcorr.interaction.contacts import KalkerWheel
+    from railcorr.screening.contact import _wheel
+    from railcorr.wear.mapping import GridToRail, LatticeToRail, RailWear
+
+    y = surface.y_m
+    j0 = int(np.argmin(np.abs(y)))
+    nx, dx, L = surface.nx, case.rail_spacing_m, case.track.length_m
+    pos = res.position_m
+    w = _wheel(case, float(np.mean(N)))
+    w.attach(surface)
+    if isinstance(w, KalkerWheel):
+        mapper: Any = LatticeToRail(w.mesh, dx, y)
+    else:
+        mapper = GridToRail(w.grid.x_m, w.grid.y_m, w.grid.element_area_m2, dx, y)
+    worn = RailWear(y.size, nx)
+    for lap in (0, 1):
+        for k in range(pos.size):
+            ic = round(pos[k] / dx) % nx
+            o = w.step(
+                ic,
+                float(pos[k]),
+                approach_m=None,
+                normal_force_N=float(N[k]),
+                creepage_x=float(xi[k]),
+                creepage_y=0.0,
+                spin_per_m=0.0,
+                want_wear=lap == 1,
+            )
+            if lap == 1:
+                mapper.add(worn, ic if isinstance(w, KalkerWheel) else float(pos[k]), o.wear_m)
+    x = np.arange(nx) * dx
+    E = np.exp(-2j * np.pi * np.outer(lines, x) / L)
+    return (E @ worn.depth_m[j0]) / (E @ surface.z_m[j0])
+
+
+@pytest.mark.slow
+def test_the_l1mm_gap_is_the_sleeper_periodic_load_through_the_contact(tmp_path: Path) -> None:
+    """Where the screen and `railcorr run` part at l = 1 mm (FASTSIM, 100 km/h; Kalker alike,
+    docs/screening.md §10): replaying the passage's own N(x), ξ(x) into the contact alone gives
+    the passage's W (within 2 %); replaying only their mean and line content, the sleeper-
+    periodic swing of the load (std 4.2 kN) removed, gives the screen's W (within 5 % at 267
+    and 104 mm). The linear model misses the load cycle over the bay acting through the
+    contact's nonlinearity, not a wrong transfer function."""
+    from railcorr.interaction import Passage
+    from railcorr.interaction.passage import initial_surfaces
+
+    lines = [9, 23]
+    case = _multisine_case(
+        tmp_path, lines, 1e-7, contact={"model": "hertz-fastsim", "element_size_m": 1e-3}
+    )
+    surf = initial_surfaces(case)
+    with single_threaded_blas():
+        res = Passage(case).run(surf)
+        scr = Screen(
+            case,
+            np.array([case.vehicle.speed_kmh]),
+            cache=Cache(tmp_path / "c"),
+            shortest_m=0.03,
+            contact_run_length_m=0.5,
+        )
+        Ws = scr.transfer(np.array([case.track.length_m / m for m in lines])).wear[0]
+    r = 1
+    N = np.asarray(res.data["normal_force_N"][r])
+    xi = np.asarray(res.data["creepage_x"][r])
+    L, pos = case.track.length_m, res.position_m
+
+    def lines_only(sig: Any) -> Any:
+        E = np.exp(-2j * np.pi * np.outer(lines, pos) / L)
+        c = (2 / pos.size) * (E @ sig)
+        return sig.mean() + np.real(np.exp(2j * np.pi * np.outer(pos, lines) / L) @ c)
+
+    y = surf[r].y_m
+    j0 = int(np.argmin(np.abs(y)))
+    E = np.exp(-2j * np.pi * np.outer(lines, np.arange(surf[r].nx) * case.rail_spacing_m) / L)
+    Wtd = (E @ res.wear_depth_m[r][j0]) / (E @ surf[r].z_m[j0])
+    full = _replay_W(case, res, surf[r], r, N, xi, lines)
+    only = _replay_W(case, res, surf[r], r, lines_only(N), lines_only(xi), lines)
+    assert N.std() > 1e3  # the load does swing over the bay
+    np.testing.assert_allclose(full, Wtd, rtol=0.02)
+    np.testing.assert_allclose(only, Ws[r], rtol=0.05)
+    assert np.max(np.abs(Wtd / Ws[r] - 1.0)) > 0.2  # and that swing is the gap
