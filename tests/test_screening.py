@@ -332,10 +332,18 @@ def _multisine_case(tmp: Path, lines: list[int], amp: float, **sections: dict[st
 LINES = [9, 23, 62]
 
 
-def test_screening_W_against_railcorr_run_hertz_fastsim(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("bay_loads", "tol", "tol_deg"),
+    [(1, 0.05, 3.0), pytest.param(5, 0.03, 1.0, marks=pytest.mark.slow)],
+)
+def test_screening_W_against_railcorr_run_hertz_fastsim(
+    tmp_path: Path, bay_loads: int, tol: float, tol_deg: float
+) -> None:
     """W of the linear model against one passage of `railcorr run` (rigid wheelset, Hertz +
-    FASTSIM, 2.4 m track, run-in 3 laps, 0.1 µm on three lines at 100 km/h): magnitude within
-    5 %, phase within 3°, both rails. Measured (25 Dec, this case): 0.1–3.0 %, ≤ 0.3°."""
+    FASTSIM at l = 2 mm, 2.4 m track, run-in 3 laps, 0.1 µm on three lines at 100 km/h), both
+    rails: with the contact at the mean load (default suite, 6 s) magnitude within 5 % and phase
+    within 3° (measured 25 Dec: 0.1–3.0 %, ≤ 0.3°); averaged over the bay's load cycle at 5
+    loads (slow) within 3 % and 1° (9 loads measured: 0.1–2.2 %, ≤ 0.2°)."""
     case = _multisine_case(tmp_path, LINES, 1e-7)
     with single_threaded_blas():
         Wtd = time_domain_W(case, tmp_path / "run.nc", LINES)
@@ -345,11 +353,12 @@ def test_screening_W_against_railcorr_run_hertz_fastsim(tmp_path: Path) -> None:
             cache=Cache(tmp_path / "c"),
             shortest_m=0.03,
             contact_run_length_m=0.5,
+            settings=ScreenSettings(bay_loads=bay_loads),
         )
         Ws = scr.transfer(np.array([case.track.length_m / m for m in LINES])).wear[0]
     ratio = Ws / Wtd
-    assert np.all(np.abs(np.abs(ratio) - 1.0) < 0.05), np.abs(ratio)
-    assert np.all(np.abs(np.degrees(np.angle(ratio))) < 3.0), np.degrees(np.angle(ratio))
+    assert np.all(np.abs(np.abs(ratio) - 1.0) < tol), np.abs(ratio)
+    assert np.all(np.abs(np.degrees(np.angle(ratio))) < tol_deg), np.degrees(np.angle(ratio))
     # the linear model's parts: switching off the rail's rotation moves W (it is in the loop)
     scr2 = Screen(
         case,
@@ -357,7 +366,7 @@ def test_screening_W_against_railcorr_run_hertz_fastsim(tmp_path: Path) -> None:
         cache=Cache(tmp_path / "c"),
         shortest_m=0.03,
         contact_run_length_m=0.5,
-        settings=ScreenSettings(terms=Terms(rail_rotation=False)),
+        settings=ScreenSettings(bay_loads=bay_loads, terms=Terms(rail_rotation=False)),
     )
     W2 = scr2.transfer(np.array([case.track.length_m / m for m in LINES])).wear[0]
     assert np.max(np.abs(W2 / Ws - 1.0)) > 0.01
@@ -650,9 +659,10 @@ def test_the_l1mm_gap_is_the_sleeper_periodic_load_through_the_contact(tmp_path:
     """Where the screen and `railcorr run` part at l = 1 mm (FASTSIM, 100 km/h; Kalker alike,
     docs/screening.md §10): replaying the passage's own N(x), ξ(x) into the contact alone gives
     the passage's W (within 2 %); replaying only their mean and line content, the sleeper-
-    periodic swing of the load (std 4.2 kN) removed, gives the screen's W (within 5 % at 267
-    and 104 mm). The linear model misses the load cycle over the bay acting through the
-    contact's nonlinearity, not a wrong transfer function."""
+    periodic swing of the load (std 4.2 kN) removed, gives the mean-load screen's W (within 5 %
+    at 267 and 104 mm): that screen misses the load cycle over the bay acting through the
+    contact's nonlinearity, not a transfer function. The default screen, its contact averaged
+    over its own predicted load cycle (eq S17), meets the passage within 5 %."""
     from railcorr.interaction import Passage
     from railcorr.interaction.passage import initial_surfaces
 
@@ -663,14 +673,11 @@ def test_the_l1mm_gap_is_the_sleeper_periodic_load_through_the_contact(tmp_path:
     surf = initial_surfaces(case)
     with single_threaded_blas():
         res = Passage(case).run(surf)
-        scr = Screen(
-            case,
-            np.array([case.vehicle.speed_kmh]),
-            cache=Cache(tmp_path / "c"),
-            shortest_m=0.03,
-            contact_run_length_m=0.5,
-        )
-        Ws = scr.transfer(np.array([case.track.length_m / m for m in lines])).wear[0]
+        lam = np.array([case.track.length_m / m for m in lines])
+        kw: dict[str, Any] = {"cache": Cache(tmp_path / "c"), "shortest_m": 0.03}
+        speed = np.array([case.vehicle.speed_kmh])
+        Ws = Screen(case, speed, settings=ScreenSettings(bay_loads=1), **kw).transfer(lam).wear[0]
+        Wbay = Screen(case, speed, **kw).transfer(lam).wear[0]
     r = 1
     N = np.asarray(res.data["normal_force_N"][r])
     xi = np.asarray(res.data["creepage_x"][r])
@@ -691,3 +698,5 @@ def test_the_l1mm_gap_is_the_sleeper_periodic_load_through_the_contact(tmp_path:
     np.testing.assert_allclose(full, Wtd, rtol=0.02)
     np.testing.assert_allclose(only, Ws[r], rtol=0.05)
     assert np.max(np.abs(Wtd / Ws[r] - 1.0)) > 0.2  # and that swing is the gap
+    # the screen's own load cycle (eq S17) closes it
+    np.testing.assert_allclose(Wbay[r], Wtd, rtol=0.05)

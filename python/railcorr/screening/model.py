@@ -102,12 +102,16 @@ class ScreenSettings:
     energetic mean ½ ln⟨|1 − W|²⟩, its transfer functions the mean). ``bay_position_m``: None
     for the bay-averaged moving track (eq S8), or a position in the bay whose stationary
     receptance replaces α (the sensitivity to where in the bay the wheel is).
+    ``bay_loads``: loads the contact is measured at across the bay's sleeper-periodic load
+    cycle (eq S17: its transfer functions averaged over the cycle, docs/screening.md §10);
+    1 = the mean load only.
     """
 
     discretisation: str = "time-domain"
     excitation: str = "case"
     band_subpoints: int = 4
     bay_position_m: float | None = None
+    bay_loads: int = 9
     terms: Terms = field(default_factory=Terms)
 
     def __post_init__(self) -> None:
@@ -119,6 +123,8 @@ class ScreenSettings:
             raise ConfigError(
                 "excitation", f"must be one of {EXCITATIONS}, got {self.excitation!r}"
             )
+        if not (isinstance(self.bay_loads, int) and 1 <= self.bay_loads <= 33):
+            raise ConfigError("bay_loads", f"must be an integer in 1..33, got {self.bay_loads!r}")
         if not (isinstance(self.band_subpoints, int) and 1 <= self.band_subpoints <= 32):
             raise ConfigError(
                 "band_subpoints", f"must be an integer in 1..32, got {self.band_subpoints!r}"
@@ -200,9 +206,20 @@ class Screen:
         self.operating_points = [self._operating_point(i) for i in range(sp.size)]
         self.timings_s["operating_point"] = time.perf_counter() - t0
         t0 = time.perf_counter()
+        d = self.track.params.sleeper_spacing_m
+        if self.settings.bay_loads > 1:  # the cycle's harmonics reach λ = d
+            contact_run_length_m = max(contact_run_length_m, 1.05 * d)
+        self._shortest_m, self._run_length_m = shortest_m, contact_run_length_m
         self.contacts = [
             self._contact(r, shortest_m, contact_run_length_m, progress) for r in (0, 1)
         ]
+        # the contact at the bay's loads (eq S17): a grid of loads per rail, weights per speed
+        self.load_cycles: FloatArray | None = None
+        self.contact_grid: list[list[ContactTransfer]] = [[ct] for ct in self.contacts]
+        self.load_weights = np.ones((sp.size, 2, 1))
+        if self.settings.bay_loads > 1:
+            self.load_cycles = self._load_cycles()
+            self._bay_contacts(progress)
         self.timings_s["contact"] = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ the models
@@ -337,11 +354,17 @@ class Screen:
         ]
 
     def _contact(
-        self, r: int, shortest_m: float, run_length_m: float, progress: bool
+        self,
+        r: int,
+        shortest_m: float,
+        run_length_m: float,
+        progress: bool,
+        normal_force_N: float | None = None,
     ) -> ContactTransfer:
         ops = [o[r] for o in self.operating_points]
+        mean_N = float(np.mean([o.normal_force_N for o in ops]))
         op = OperatingPoint(
-            float(np.mean([o.normal_force_N for o in ops])),
+            mean_N if normal_force_N is None else float(normal_force_N),
             float(np.mean([o.creepage_x for o in ops])),
             float(np.mean([o.creepage_y for o in ops])),
             float(np.mean([o.spin_per_m for o in ops])),
@@ -372,8 +395,66 @@ class Screen:
         self.cache.save_arrays("contact", key, ct.to_arrays())
         return ct
 
+    def _load_cycles(self, n_x: int = 48, n_harm: int = 5) -> FloatArray:
+        """Each rail's normal force over a bay at each speed (speed, rail, n_x), eq S17: the
+        moving static loads' deflection swing over the bay, N̄ (α₀(x) − ⟨α₀⟩) (the track's
+        stationary receptance near 0 Hz, both rails loaded), is an equivalent roughness whose
+        sleeper harmonics (λ = d/n) the loop turns into the load's swing. Checked against the
+        time domain's own bay profile (docs/screening.md §10)."""
+        d = self.track.params.sleeper_spacing_m
+        xs = (np.arange(n_x) + 0.5) / n_x * d
+        ns = np.arange(1, n_harm + 1)
+        # at λ = d/n exactly the harmonic n N_s of the moving track is static (Ω_p = 0), where
+        # the rigid rail mode's term is singular: a relative 1e-4 off
+        lam = d / ns * (1.0 + 1e-4)
+        saved = self.load_weights if hasattr(self, "load_weights") else None
+        self.load_weights = np.ones((self.speeds_kmh.size, 2, 1))
+        self.contact_grid = [[ct] for ct in self.contacts]
+        H = self.transfer(lam, _same=True).normal_force  # (speed, rail, n): ΔN per roughness
+        if saved is not None:
+            self.load_weights = saved
+        out = np.empty((self.speeds_kmh.size, 2, n_x))
+        for r in (0, 1):
+            a0 = self.track.receptance(np.array([0.5]), xs, xs, load="symmetric", response_rail=r)
+            a0 = np.real(np.diagonal(a0[0]))
+            for iv, ops in enumerate(self.operating_points):
+                Nbar = ops[r].normal_force_N
+                req = -Nbar * (a0 - a0.mean())  # the deflection swing as a roughness
+                c = 2.0 * np.fft.rfft(req)[ns] / n_x
+                phase = np.exp(2j * math.pi * np.outer(xs, ns) / d)
+                out[iv, r] = Nbar + np.real(phase @ (c * H[iv, r]))  # eq S17
+        return out
+
+    def _bay_contacts(self, progress: bool) -> None:
+        """The contact measured at ``bay_loads`` loads spanning every speed's cycle, and per
+        speed the weights that average it over the cycle (linear in the load between the
+        grid's loads: the transfer functions are not smooth in N on a discrete contact)."""
+        assert self.load_cycles is not None
+        K = self.settings.bay_loads
+        self.contact_grid = []
+        weights = np.zeros((self.speeds_kmh.size, 2, K))
+        for r in (0, 1):
+            lo = float(self.load_cycles[:, r].min())
+            hi = float(self.load_cycles[:, r].max())
+            if hi - lo < 1e-6 * hi:
+                hi = lo * (1 + 1e-3)
+            grid = np.linspace(lo, hi, K)
+            self.contact_grid.append(
+                [
+                    self._contact(r, self._shortest_m, self._run_length_m, progress, float(n))
+                    for n in grid
+                ]
+            )
+            for iv in range(self.speeds_kmh.size):
+                u = np.interp(self.load_cycles[iv, r], grid, np.arange(K))
+                j = np.minimum(np.floor(u).astype(int), K - 2)
+                t = u - j
+                np.add.at(weights[iv, r], j, 1.0 - t)
+                np.add.at(weights[iv, r], j + 1, t)
+        self.load_weights = weights / weights.sum(axis=2, keepdims=True)
+
     # ------------------------------------------------------------------ the linear model
-    def transfer(self, wavelength_m: FloatArray) -> Transfer:
+    def transfer(self, wavelength_m: FloatArray, *, _same: bool = False) -> Transfer:
         """Every transfer function at the speeds of the screen and ``wavelength_m`` (n,)."""
         lam = np.atleast_1d(np.asarray(wavelength_m, dtype=float))
         if not np.all(np.isfinite(lam)) or np.any(lam <= 0):
@@ -398,9 +479,10 @@ class Screen:
             )
         }
         terms_out = np.zeros((*shape, len(WEAR_TERMS)), dtype=complex)
-        contact = [ct.at(lam) for ct in self.contacts]
+        grid = [[ct.at(lam) for ct in self.contact_grid[r]] for r in (0, 1)]
         for iv in range(nv):
-            res = self._solve(iv, lam, contact)
+            contact = [_weighted(grid[r], self.load_weights[iv, r]) for r in (0, 1)]
+            res = self._solve(iv, lam, contact, same=_same)
             for name, val in res.items():
                 if name == "wear_terms":
                     terms_out[iv] = val
@@ -419,6 +501,8 @@ class Screen:
         iv: int,
         lam: FloatArray,
         contact: list[tuple[ComplexArray, ComplexArray, ComplexArray]],
+        *,
+        same: bool = False,
     ) -> dict[str, ComplexArray]:
         """The structures at speed iv and every wavelength, then :func:`solve_loop`."""
         st = self.settings
@@ -454,7 +538,7 @@ class Screen:
             speed_m_s=V,
             head_height_m=c.track.rail_head_height_m,
             terms=st.terms,
-            excitation=self._excitation(),
+            excitation="same" if same else self._excitation(),
         )
 
     def _stationary_alpha(self, w: FloatArray, x_m: float) -> ComplexArray:
@@ -466,6 +550,19 @@ class Screen:
             h = self.track.receptance(f, [x], [x], load="single", response_rail=rr)[:, 0, 0]
             out[:, rr, 0] = out[:, 1 - rr, 1] = h
         return out
+
+
+def _weighted(
+    at: list[tuple[ComplexArray, ComplexArray, ComplexArray]], w: FloatArray
+) -> tuple[ComplexArray, ComplexArray, ComplexArray]:
+    """The contact's arrays averaged with the weights ``w`` over the loads of the grid."""
+    if len(at) == 1:
+        return at[0]
+    return (
+        np.asarray(sum(wj * a[0] for wj, a in zip(w, at, strict=True))),
+        np.asarray(sum(wj * a[1] for wj, a in zip(w, at, strict=True))),
+        np.asarray(sum(wj * a[2] for wj, a in zip(w, at, strict=True))),
+    )
 
 
 def solve_loop(
