@@ -1,6 +1,7 @@
 """``railcorr screen CASE.toml --speed-kmh A:B:STEP [--json] [--out SCREEN.nc] [--plot FILE.png]
 [--overlay SWEEP.nc ...] [--excitation case|same|independent] [--discretisation
-time-domain|continuous] [--subpoints N] [--cache-dir DIR] [--no-cache] [--no-progress]``.
+time-domain|continuous] [--subpoints N] [--bay-loads K] [--cache-dir DIR] [--no-cache]
+[--no-progress]``.
 
 The linear frequency-domain growth model (:mod:`railcorr.screening`, docs/screening.md): growth
 rate and wear phase per 1/24-octave band and speed, both rails, from the same case file as
@@ -73,6 +74,14 @@ def register(sub: Any) -> None:
     p.add_argument(
         "--subpoints", type=int, default=4, metavar="N", help="wavelengths per band (default 4)"
     )
+    p.add_argument(
+        "--bay-loads",
+        type=int,
+        default=9,
+        metavar="K",
+        help="loads the contact is measured at across the bay's sleeper-periodic load cycle "
+        "(default 9; 1 = the mean load only)",
+    )
     p.add_argument("--cache-dir", metavar="DIR", help="cache folder (default ~/.cache/railcorr)")
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
     p.add_argument("--no-progress", action="store_true", help="no progress notes on stderr")
@@ -103,6 +112,7 @@ def _run(args: argparse.Namespace) -> int:
         discretisation=args.discretisation,
         excitation=args.excitation,
         band_subpoints=args.subpoints,
+        bay_loads=args.bay_loads,
     )
     cache = Cache(args.cache_dir, enabled=not args.no_cache)
     progress = not args.no_progress
