@@ -62,6 +62,8 @@ DISCRETISATIONS = ("time-domain", "continuous")
 #: Speed at which the flexible wheelset is built before being moved to the screened speeds.
 REFERENCE_SPEED_KMH = 100.0
 EXCITATIONS = ("case", "same", "independent")
+#: Sleeper harmonics of the bay's load cycle (eq S17): λ = d/n for n = 1…5.
+LOAD_CYCLE_HARMONICS = 5
 #: The parts the wear at the corrugation is split into (docs/screening.md §6).
 WEAR_TERMS = (
     "normal",
@@ -207,8 +209,9 @@ class Screen:
         self.timings_s["operating_point"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         d = self.track.params.sleeper_spacing_m
-        if self.settings.bay_loads > 1:  # the cycle's harmonics reach λ = d
+        if self.settings.bay_loads > 1:  # the cycle's harmonics λ = d/n, n = 1…5 (eq S17)
             contact_run_length_m = max(contact_run_length_m, 1.05 * d)
+            shortest_m = min(shortest_m, 0.99 * d / LOAD_CYCLE_HARMONICS)
         self._shortest_m, self._run_length_m = shortest_m, contact_run_length_m
         self.contacts = [
             self._contact(r, shortest_m, contact_run_length_m, progress) for r in (0, 1)
@@ -395,7 +398,7 @@ class Screen:
         self.cache.save_arrays("contact", key, ct.to_arrays())
         return ct
 
-    def _load_cycles(self, n_x: int = 48, n_harm: int = 5) -> FloatArray:
+    def _load_cycles(self, n_x: int = 48, n_harm: int = 0) -> FloatArray:
         """Each rail's normal force over a bay at each speed (speed, rail, n_x), eq S17: the
         moving static loads' deflection swing over the bay, N̄ (α₀(x) − ⟨α₀⟩) (the track's
         stationary receptance near 0 Hz, both rails loaded), is an equivalent roughness whose
@@ -403,7 +406,7 @@ class Screen:
         time domain's own bay profile (docs/screening.md §10)."""
         d = self.track.params.sleeper_spacing_m
         xs = (np.arange(n_x) + 0.5) / n_x * d
-        ns = np.arange(1, n_harm + 1)
+        ns = np.arange(1, (n_harm or LOAD_CYCLE_HARMONICS) + 1)
         # at λ = d/n exactly the harmonic n N_s of the moving track is static (Ω_p = 0), where
         # the rigid rail mode's term is singular: a relative 1e-4 off
         lam = d / ns * (1.0 + 1e-4)
