@@ -383,9 +383,9 @@ def test_cross_check_lines_avoid_the_sleeper_harmonics() -> None:
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the contact is linearised about the mean load, not averaged over the bay's "
-    "sleeper-periodic load cycle (docs/screening.md §10): Kalker parts from railcorr run by "
-    "×0.5–3.8 in |W|",
+    reason="Kalker at l = 1 mm with the flexible wheelset misses 8 % / 5° at these lines even "
+    "with the bay-averaged contact (docs/screening.md §8, §10: pinned–pinned and the low "
+    "rail's small residual); mean-load: ×0.5–3.8",
 )
 def test_screening_W_against_railcorr_run_kalker_flexible(
     tmp_path: Path, coarse_wheelset: Any
