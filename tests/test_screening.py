@@ -455,8 +455,8 @@ def test_screen_file_names_and_figures(tmp_path: Path) -> None:
     """`railcorr screen` on a short case: SCREEN.nc holds growth_rate and wear_phase_deg over
     (speed_kmh, rail, band) with band_centre_wavelength_m (the sweep's names) and every transfer
     function; it loads back; the figure set is written; --json is one object; a bad speed is a
-    named error. Slow: 43 s on the loaded VM (the contacts' harmonic runs down to 6 mm, the
-    four figures)."""
+    named error. Slow: 70 s on the loaded VM (the contacts' harmonic runs at 9 loads down to
+    6 mm, the four figures)."""
     import json
     import os
     import subprocess
