@@ -3,7 +3,8 @@
 One wheelset passage (run-in plus one recorded lap) of the coupled vehicle–track interaction;
 the passage file's names are documented in docs/interaction.md. Without CASE the built-in
 default case is run. ``--json`` prints exactly one JSON object on stdout: ``steps``,
-``time_step_s``, ``wall_time_s``, ``contact_time_s`` and ``rails`` (per rail
+``time_step_s``, ``wall_time_s``, ``contact_time_s``, ``build_time_s`` (the models built),
+``loop_time_s`` (the time loop alone) and ``rails`` (per rail
 ``mean_normal_force_N``, ``min_normal_force_N``, ``max_normal_force_N``, ``mean_force_x_N``,
 ``contact_loss_steps``); notes on defaults and the progress bar go to stderr.
 """
@@ -37,7 +38,11 @@ def register(sub: Any) -> None:
     p.add_argument("case", nargs="?", metavar="CASE.toml", help="case file (default: built-in)")
     p.add_argument("--out", required=True, metavar="PASSAGE.nc", help="the passage file to write")
     p.add_argument("--json", action="store_true", help="print one JSON summary on stdout")
-    p.add_argument("--plot", metavar="FILE.png", help="normal and creep forces along the lap")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="normal and creep forces: the lap, two sleeper bays, spectra (PNG + SVG beside)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_run)
 
@@ -97,12 +102,9 @@ def _run(args: argparse.Namespace) -> int:
     lap_note(case, result)
     result.save(args.out)
     if args.plot:
-        from railcorr.plotting import figure, save_png
+        from railcorr.plotting import save_figure
 
-        fig, ax = figure(2, 1, figsize=(8.0, 6.0), sharex=True)
-        result.plot(ax[0, 0], "normal_force_N")
-        result.plot(ax[1, 0], "force_x_N")
-        save_png(fig, args.plot)
+        save_figure(result.figure(), args.plot)
     summary = result.summary()
     if args.json:
         sys.stdout.write(json.dumps(jsonable(summary), allow_nan=False) + "\n")
