@@ -221,3 +221,30 @@ def test_the_estimate_covers_the_peak_memory_where_the_surfaces_dominate(
     text += "[rails]\nnodes_per_element = 4\n"
     est, peak = _estimate_and_peak(tmp_path, text, cmd)
     assert peak <= est <= 1.5 * peak, (est / 2**20, peak / 2**20)
+
+
+def test_points_side_by_side_are_estimated_per_worker(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    """A sweep's points run on N local workers at once: N times one point's memory, checked
+    before any starts; a refusal names the key that drives it and --workers."""
+    from railcorr import _resources
+    from railcorr.case import Case
+    from railcorr.cli import main
+
+    case = Case.from_dict({"track": {"n_bays": 5}, "vehicle": {"wheelset": "rigid"}})
+    one = _resources.points_estimate([case], command="railcorr sweep", workers=1)
+    two = _resources.points_estimate([case, case], command="railcorr sweep", workers=2)
+    assert two.memory_bytes - _resources.BASE_BYTES == pytest.approx(
+        2 * (one.memory_bytes - _resources.BASE_BYTES)
+    )
+    # room for one point but not for two side by side
+    room = 0.5 * (one.memory_bytes + two.memory_bytes) / _resources.MEMORY_SHARE
+    monkeypatch.setenv("RAILCORR_MEMORY_BYTES", repr(room))
+    f = tmp_path / "c.toml"
+    f.write_text("[track]\nn_bays = 5\n[vehicle]\nwheelset = 'rigid'\n")
+    args = ["sweep", str(f), "--speed-kmh", "100,110", "--out", str(tmp_path / "S.nc")]
+    assert main([*args, "--workers", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "--workers" in err and "memory" in err
+    assert not (tmp_path / "S.points").exists()

@@ -330,7 +330,7 @@ def case_estimate(case: Case, *, command: str, passages: int = 1) -> Estimate:
     """A passage (``passages`` = 0 for none but the build) or a growth run of ``passages``."""
     from railcorr.contact.kernel import PotentialArea, hertz_for
 
-    growth = command in ("railcorr run", "railcorr demo")
+    growth = command in ("railcorr run", "railcorr demo", "railcorr sweep", "railcorr study")
     L = case.track.length_m
     dx_rail = case.rail_spacing_m
     ny = float(len(case.rails.lateral_nodes_m)) if _lateral_ok(case) else math.inf
@@ -409,6 +409,24 @@ def case_estimate(case: Case, *, command: str, passages: int = 1) -> Estimate:
 def _lateral_ok(case: Case) -> bool:
     r = case.rails
     return r.band_half_width_m / r.lateral_spacing_m < 1e15
+
+
+def points_estimate(cases: Sequence[Case], *, command: str, workers: int) -> Estimate:
+    """Independent growth runs on ``workers`` local processes at once: the largest point's
+    needs, ``workers`` times (a Dask worker runs one point: ``workers`` = 1)."""
+    if not cases:
+        return Estimate(command, ())
+    seen: dict[str, Estimate] = {}
+    for c in cases:
+        seen.setdefault(c.to_toml(), case_estimate(c, command=command, passages=c.run.passages))
+    big = max(seen.values(), key=lambda e: e.memory_bytes)
+    w = max(1, int(workers))
+    if w == 1:
+        return big
+    needs = tuple(
+        Need(f"{n.what} × {w} workers", n.bytes * w, (*n.keys, "--workers")) for n in big.needs
+    )
+    return Estimate(command, needs, big.time_s, big.time_what)
 
 
 def contact_case_estimate(case: Any, *, command: str = "railcorr contact") -> Estimate:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 
@@ -27,6 +27,16 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tls-ca-file", metavar="FILE", help="tls:// only: the CA certificate (PEM)")
     p.add_argument("--tls-cert", metavar="FILE", help="tls:// only: this client's certificate")
     p.add_argument("--tls-key", metavar="FILE", help="tls:// only: its private key")
+
+
+def check_points_memory(args: argparse.Namespace, cases: Sequence[Any], *, command: str) -> None:
+    """Refuse, before any point starts, points that would not fit in this machine's memory
+    when the local workers run them side by side (a Dask worker runs one point at a time)."""
+    from railcorr import _resources
+    from railcorr.sweep.executors import process_pool
+
+    workers = 1 if args.scheduler else min(process_pool(args.workers).workers, len(cases))
+    _resources.check(_resources.points_estimate(cases, command=command, workers=workers))
 
 
 @contextlib.contextmanager

@@ -14,7 +14,11 @@ import json
 import sys
 from typing import Any
 
-from railcorr.cli._executors import add_executor_arguments, executor_from_args
+from railcorr.cli._executors import (
+    add_executor_arguments,
+    check_points_memory,
+    executor_from_args,
+)
 from railcorr.results import jsonable
 
 
@@ -64,7 +68,9 @@ def _run(args: argparse.Namespace) -> int:
 
     groups = GROUPS if args.only is None else tuple(g.strip() for g in args.only.split(","))
     plan = StudyPlan(groups=groups, scan_step_kmh=args.scan_step_kmh, seeds=args.seeds)
-    n_points = len({r.point for r in plan_runs(plan)})
+    runs = plan_runs(plan)
+    n_points = len({r.point for r in runs})
+    check_points_memory(args, [r.case for r in runs], command="railcorr study")
     print(f"railcorr: the paper's study: {n_points} growth runs in {args.out}", file=sys.stderr)
     with executor_from_args(args, n_points) as ex:
         result = run_study(

@@ -23,7 +23,11 @@ import sys
 from typing import Any
 
 from railcorr.case import Case
-from railcorr.cli._executors import add_executor_arguments, executor_from_args
+from railcorr.cli._executors import (
+    add_executor_arguments,
+    check_points_memory,
+    executor_from_args,
+)
 from railcorr.cli.passage import output_file, print_notes, progress_wanted
 from railcorr.results import jsonable
 
@@ -123,6 +127,7 @@ def _run(args: argparse.Namespace) -> int:
     grid = SweepGrid.parse(args.speed_kmh, args.set, args.seeds)
     points = grid.points(case)  # every point checked before anything starts
     values = {name: grid.values(ix) for ix, name, _ in points}
+    check_points_memory(args, [c for _, _, c in points], command="railcorr sweep")
     if args.resume and not points_dir(args.out).exists():
         print("railcorr: note: no earlier points to resume from; the sweep starts", file=sys.stderr)
     progress = progress_wanted(args)
