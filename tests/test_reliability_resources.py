@@ -224,7 +224,7 @@ def test_the_estimate_covers_the_peak_memory_where_the_surfaces_dominate(
 
 
 def test_points_side_by_side_are_estimated_per_worker(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: Any
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A sweep's points run on N local workers at once: N times one point's memory, checked
     before any starts; a refusal names the key that drives it and --workers."""
