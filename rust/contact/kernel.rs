@@ -1,7 +1,11 @@
 //! The potential contact area with its influence tables: what every contact solver takes.
-use super::influence::{Block, Integrator, Tables};
+use super::influence::{Block, Convolver, Integrator, ProductKind, Tables};
 use super::mesh::Mesh;
 use crate::error::{self, check_positive, KernelError, Result};
+
+/// From this many nodes on, the iterative solvers' products D·p are FFT convolutions over the
+/// area, below they are the table sums over the contact set ([`Kernel::product_kind`]).
+pub const FFT_MIN_NODES: usize = 1000;
 
 /// The potential contact area with its influence-coefficient tables (built once).
 ///
@@ -11,6 +15,8 @@ use crate::error::{self, check_positive, KernelError, Result};
 pub struct Kernel {
     pub(crate) mesh: Mesh,
     pub(crate) tables: Tables,
+    /// The same coefficients as spectra on the zero-padded index grid (the FFT products).
+    pub(crate) fft: Convolver,
     pub(crate) youngs_modulus: f64,
     pub(crate) poisson_ratio: f64,
     /// G = E / (2 (1 + ν)), the combined modulus of two identical bodies (docs/physics.md §3.1).
@@ -49,9 +55,11 @@ impl Kernel {
             ));
         }
         let tables = Tables::new(&mesh, &integ);
+        let fft = Convolver::new(&mesh, &tables);
         Ok(Kernel {
             mesh,
             tables,
+            fft,
             youngs_modulus: e,
             poisson_ratio: nu,
             shear_modulus: g,
@@ -67,6 +75,22 @@ impl Kernel {
     /// The influence tables (one per block, indexed by the lattice offset).
     pub fn tables(&self) -> &Tables {
         &self.tables
+    }
+
+    /// The FFT products over the whole area (grid, plans and spectra).
+    pub fn fft(&self) -> &Convolver {
+        &self.fft
+    }
+
+    /// The products the iterative solvers use on this area: by FFT from
+    /// [`FFT_MIN_NODES`] nodes on, below on the tables (the crossover measured in
+    /// docs/benchmarks.md, "CONTACT-class solvers").
+    pub fn product_kind(&self) -> ProductKind {
+        if self.mesh.n() >= FFT_MIN_NODES {
+            ProductKind::Fft
+        } else {
+            ProductKind::Tables
+        }
     }
 
     /// Young's modulus E of both bodies, Pa.

@@ -23,9 +23,12 @@ pub mod tangential;
 pub mod wear;
 
 pub use influence::Block;
-pub use kernel::Kernel;
+pub use kernel::{Kernel, FFT_MIN_NODES};
 pub use mesh::Mesh;
-pub use normal::{solve_normal, NormalLoad, NormalResult};
+pub use normal::{solve_normal, solve_normal_with, NormalLoad, NormalResult};
 pub use stepper::{StepStats, Stepper};
-pub use tangential::{solve_steady, solve_transient, History, Rolling, Scheme, TangentialResult};
+pub use tangential::{
+    solve_steady, solve_steady_krylov, solve_transient, solve_transient_krylov, History,
+    ProductKind, Rolling, Scheme, TangentialResult,
+};
 pub use wear::archard_wear;

@@ -17,7 +17,7 @@
 //! **Residual** (dimensionless): r = max_I |min(p_I, e_I / d)| / max_I p_I with d = D33 at the node
 //! itself (the natural residual of the complementarity problem in units of pressure): zero iff
 //! p ≥ 0, e ≥ 0 and p e = 0. The solver stops when r ≤ tol.
-use crate::contact::influence::{apply_many, Block, Segments};
+use crate::contact::influence::{apply_many, Block, ProductKind, Segments};
 use crate::contact::Kernel;
 use crate::error::{check_array, check_finite, check_positive, KernelError, Result};
 
@@ -133,7 +133,8 @@ pub(crate) fn finish(
     }
 }
 
-/// Solve the normal problem for the undeformed distance `h` (N values, m, without the approach).
+/// Solve the normal problem for the undeformed distance `h` (N values, m, without the approach),
+/// the products on the tables or by FFT as [`Kernel::product_kind`] chooses for the area.
 pub fn solve_normal(
     k: &Kernel,
     h: &[f64],
@@ -141,6 +142,19 @@ pub fn solve_normal(
     initial: Option<&[f64]>,
     tol: f64,
     max_iter: usize,
+) -> Result<NormalResult> {
+    solve_normal_with(k, h, load, initial, tol, max_iter, k.product_kind())
+}
+
+/// [`solve_normal`] with the products of `kind`: the same iterates up to rounding.
+pub fn solve_normal_with(
+    k: &Kernel,
+    h: &[f64],
+    load: NormalLoad,
+    initial: Option<&[f64]>,
+    tol: f64,
+    max_iter: usize,
+    kind: ProductKind,
 ) -> Result<NormalResult> {
     let n = k.mesh.n();
     check_array("h", h, n)?;
@@ -212,6 +226,7 @@ pub fn solve_normal(
         }
         _ => default_start(&mut p),
     }
+    let mut fw = (kind == ProductKind::Fft).then(|| k.fft.work());
     let mut u = vec![0.0; n];
     let mut e = vec![0.0; n];
     let mut t = vec![0.0; n];
@@ -223,7 +238,15 @@ pub fn solve_normal(
     for it in 0..max_iter {
         let mask: Vec<bool> = p.iter().map(|&v| v > 0.0).collect();
         let segs = Segments::from_mask(&k.mesh, &mask);
-        displacement(k, &segs, &p, &mut u);
+        match fw.as_mut() {
+            Some(w) => {
+                k.fft.normal(w, &p);
+                for (q, v) in u.iter_mut().enumerate() {
+                    *v = w.grid[0][k.fft.pos(q)];
+                }
+            }
+            None => displacement(k, &segs, &p, &mut u),
+        }
         let nc = mask.iter().filter(|&&c| c).count();
         let approach = match load.free_approach() {
             None => {
@@ -263,10 +286,14 @@ pub fn solve_normal(
         let tab = &k.tables.data[Block::B33 as usize];
         let mut rbar = 0.0;
         let on: Vec<usize> = (0..n).filter(|&q| mask[q]).collect();
-        for (&q, v) in on
-            .iter()
-            .zip(apply_many(&k.mesh, tab, &k.tables, &segs, &t, &on))
-        {
+        let rt = match fw.as_mut() {
+            Some(w) => {
+                k.fft.normal(w, &t);
+                on.iter().map(|&q| w.grid[0][k.fft.pos(q)]).collect()
+            }
+            None => apply_many(&k.mesh, tab, &k.tables, &segs, &t, &on),
+        };
+        for (&q, v) in on.iter().zip(rt) {
             r[q] = v;
             rbar += v;
         }

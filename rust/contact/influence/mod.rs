@@ -4,7 +4,8 @@
 //!   by a Gauss rule far from it;
 //! * [`tables`]: one table per block over the lattice offsets spanned by the area (every
 //!   coefficient depends only on the offset);
-//! * [`products`]: the products D·p over row segments of a load set, on the tables.
+//! * [`products`]: the products D·p over row segments of a load set, on the tables;
+//! * [`fft`]: the same products over the whole area as zero-padded FFT convolutions.
 //!
 //! A unit pyramid at the origin is the piecewise-linear "hat" on the hexagon of the six lattice
 //! triangles around the node: height 1 at the node, 0 at its six neighbours. Its displacement
@@ -33,10 +34,12 @@
 //! Entries are stored with Δi *descending* inside a row of constant Δj, so that the coefficients
 //! of node I against a row of load nodes J (i_J ascending) are one contiguous slice: the product
 //! D·p is a sequence of contiguous dot products (see `docs/contact-kernel.md`).
+mod fft;
 mod integrate;
 mod products;
 mod tables;
 
+pub use fft::{smooth_size, Convolver, FftWork, ProductKind};
 pub use integrate::{gauss_legendre, Coeffs, Integrator, FAR};
 pub(crate) use products::{
     apply_many, apply_tangential4, apply_tangential_at, scatter_tangential4, Segments,

@@ -22,10 +22,13 @@
 //!
 //! * [`transient`]: one step, from the tractions of the previous step;
 //! * [`steady`]: steady rolling, the stationary limit of those steps.
+mod krylov;
 mod scheme;
 mod steady;
 mod transient;
 
+pub use krylov::ProductKind;
+use krylov::{steady_gmres, transient_cg, KrylovOutcome};
 pub use scheme::{Scheme, MAX_ORDER};
 pub use steady::solve_steady;
 pub use transient::solve_transient;
@@ -228,4 +231,179 @@ mod tests {
         assert_eq!((r.sx[1], r.sy[1], r.sx[3], r.sy[3]), (0.0, 0.0, 0.0, 0.0));
         assert_eq!(r.stick_fraction, 0.5);
     }
+}
+
+/// One transient step like [`solve_transient`], solved by TangCG-type conjugate gradients on
+/// FFT or table products (`krylov.rs`) instead of Gauss–Seidel: the same problem, the same
+/// natural residual. `max_iter` bounds the products.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_transient_krylov(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    history: &History<'_>,
+    init: Option<(&[f64], &[f64])>,
+    scheme: Scheme,
+    tol: f64,
+    max_iter: usize,
+    kind: ProductKind,
+) -> Result<TangentialResult> {
+    validate(k, pz, roll, tol, max_iter)?;
+    let n = k.mesh.n();
+    check_history(n, history)?;
+    if let Some((x, y)) = init {
+        check_array("initial_tx", x, n)?;
+        check_array("initial_ty", y, n)?;
+    }
+    let contact: Vec<bool> = pz.iter().map(|&v| v > 0.0).collect();
+    let g: Vec<f64> = pz.iter().map(|&v| roll.friction * v).collect();
+    let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+    if clist.is_empty() {
+        let z = vec![0.0; n];
+        return Ok(assemble(
+            k,
+            z.clone(),
+            z.clone(),
+            z.clone(),
+            z,
+            &contact,
+            &g,
+            0,
+            0.0,
+        ));
+    }
+    let a = scheme.coefficients(history.len());
+    let used = &history[..(a.len() - 1).min(history.len())];
+    let (bx, by) = match kind {
+        ProductKind::Fft => krylov::carried_rhs_fft(k, roll, &contact, used, a),
+        ProductKind::Tables => transient::carried_rhs(k, roll, &contact, used, a),
+    };
+    let zero = vec![0.0; n];
+    let start = init
+        .or(history.first().copied())
+        .unwrap_or((&zero, &zero));
+    let o = transient_cg(k, kind, &clist, &g, &bx, &by, start, tol, max_iter);
+    finish_krylov(k, o, &contact, &g, a[0], "tangential contact (conjugate gradients)", tol)
+}
+
+/// Steady rolling like [`solve_steady`] (the same fixed point S = W + Σ_j a_j D^{(j)} p, the same
+/// steady natural residual), solved by active-set Newton steps with GMRES on FFT or table
+/// products (`krylov.rs`). `max_iter` bounds the products.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_steady_krylov(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    init: Option<(&[f64], &[f64])>,
+    scheme: Scheme,
+    tol: f64,
+    max_iter: usize,
+    kind: ProductKind,
+) -> Result<TangentialResult> {
+    validate(k, pz, roll, tol, max_iter)?;
+    let mesh = &k.mesh;
+    let n = mesh.n();
+    if let Some((x, y)) = init {
+        check_array("initial_tx", x, n)?;
+        check_array("initial_ty", y, n)?;
+    }
+    let contact: Vec<bool> = pz.iter().map(|&v| v > 0.0).collect();
+    let g: Vec<f64> = pz.iter().map(|&v| roll.friction * v).collect();
+    let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+    let a = scheme.coefficients(scheme.order());
+    if clist.is_empty() {
+        let z = vec![0.0; n];
+        return Ok(assemble(
+            k,
+            z.clone(),
+            z.clone(),
+            z.clone(),
+            z,
+            &contact,
+            &g,
+            0,
+            0.0,
+        ));
+    }
+    let l = mesh.l;
+    let (mut wx, mut wy) = (vec![0.0; n], vec![0.0; n]);
+    for &q in &clist {
+        wx[q] = l * (roll.creep_x - mesh.y[q] * roll.spin) / a[0];
+        wy[q] = l * (roll.creep_y + mesh.x[q] * roll.spin) / a[0];
+    }
+    let c: Vec<f64> = a.iter().map(|v| v / a[0]).collect();
+    let zero = vec![0.0; n];
+    let start = init.unwrap_or((&zero, &zero));
+    let o = steady_gmres(
+        k, kind, &clist, &g, &wx, &wy, &c, start, tol, max_iter, STEADY_RESTART,
+    );
+    finish_krylov(k, o, &contact, &g, a[0], "steady rolling (Newton-GMRES)", tol)
+}
+
+/// Krylov dimension of the steady solver's GMRES between two checks of the sets.
+const STEADY_RESTART: usize = 30;
+
+fn check_history(n: usize, history: &History<'_>) -> Result<()> {
+    if history.len() > MAX_ORDER {
+        return Err(KernelError::config(
+            "older_tx",
+            format!(
+                "at most {} older steps (BDF3 reads the last {MAX_ORDER}), got {}",
+                MAX_ORDER - 1,
+                history.len() - 1
+            ),
+        ));
+    }
+    for (j, &(x, y)) in history.iter().enumerate() {
+        let (nx, ny) = if j == 0 {
+            ("previous_tx".to_string(), "previous_ty".to_string())
+        } else {
+            (
+                format!("older_tx[{}]", j - 1),
+                format!("older_ty[{}]", j - 1),
+            )
+        };
+        check_array(&nx, x, n)?;
+        check_array(&ny, y, n)?;
+    }
+    Ok(())
+}
+
+fn finish_krylov(
+    k: &Kernel,
+    o: KrylovOutcome,
+    contact: &[bool],
+    g: &[f64],
+    a0: f64,
+    solver: &str,
+    tol: f64,
+) -> Result<TangentialResult> {
+    let finite = o
+        .tx
+        .iter()
+        .chain(&o.ty)
+        .chain(&o.sx)
+        .chain(&o.sy)
+        .all(|v| v.is_finite());
+    if !o.converged || !finite {
+        return Err(KernelError::Convergence {
+            solver: solver.into(),
+            iterations: o.products,
+            residual: if finite { o.residual } else { f64::NAN },
+            tolerance: tol,
+        });
+    }
+    let mut r = assemble(
+        k,
+        o.tx,
+        o.ty,
+        o.sx,
+        o.sy,
+        contact,
+        g,
+        o.products,
+        o.residual,
+    );
+    scale_slip(&mut r, a0);
+    Ok(r)
 }
