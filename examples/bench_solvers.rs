@@ -13,7 +13,9 @@
 //! `solvers`: a comma list of `gs` (projected Gauss–Seidel), `stepper` (the active-set
 //! stepper, normal included), `cg-tables`, `cg-fft`, `steady-old`, `steady-tables`,
 //! `steady-fft`, or `all`.
-use railcorr::contact::{solve_steady_krylov, solve_transient_krylov, ProductKind, Scheme};
+use railcorr::contact::{
+    solve_steady_krylov, solve_transient_krylov, ProductKind, Scheme, StepperMode,
+};
 use railcorr::{solve_normal, solve_steady, solve_transient, Kernel, NormalLoad, Rolling, Stepper};
 use std::time::Instant;
 
@@ -82,11 +84,12 @@ fn main() {
         let pz = nr.pressure.clone();
         let nc = pz.iter().filter(|&&v| v > 0.0).count();
         println!(
-            "\na/{m}: l {:.4} mm, N {n}, contact {nc}, FFT grid {} x {}, set-up {:.1} ms, \
-             normal (PK, tables, cold, 1e-10) {:.2} ms in {} it",
+            "\na/{m}: l {:.4} mm, N {n}, contact {nc}, FFT grid {} x {} ({} clamped), set-up \
+             {:.1} ms, normal (PK, cold, 1e-10) {:.2} ms in {} it",
             l * 1e3,
             k.fft().mi,
             k.fft().mj,
+            k.fft().clamped,
             k.setup_time() * 1e3,
             t_normal * 1e3,
             nr.iterations
@@ -223,8 +226,18 @@ fn main() {
                 reference = Some(out);
             }
         }
-        if want("stepper") {
-            let mut st = Stepper::with_scheme(&k, scheme);
+        for (name, mode) in [
+            ("stepper", None),
+            ("kstep", Some(StepperMode::Krylov)),
+        ] {
+            if !want(name) {
+                continue;
+            }
+            let mut st = match mode {
+                Some(md) => Stepper::with_mode(&k, scheme, md),
+                None => Stepper::with_scheme(&k, scheme),
+            };
+            let p0 = st.stats.tangential_passes;
             let t = Instant::now();
             let mut tt = 0.0;
             let mut done = 0;
@@ -238,9 +251,12 @@ fn main() {
                 }
             }
             println!(
-                "  stepper    start-up {done} steps: mean {:8.3} ms/step (tangential {:8.3})",
+                "  {name:10} start-up {done} steps: mean {:8.3} ms/step (tangential {:8.3}), \
+                 {:.1} tangential passes/products per step, mode {:?}",
                 t.elapsed().as_secs_f64() * 1e3 / done as f64,
-                tt * 1e3 / done as f64
+                tt * 1e3 / done as f64,
+                (st.stats.tangential_passes - p0) as f64 / done as f64,
+                st.mode()
             );
         }
     }

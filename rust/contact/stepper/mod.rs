@@ -31,6 +31,7 @@
 //! * [`tangential`](self::tangential): u′ carried from the last step, the seeding of the stick and
 //!   slip sets, the stick solve, the residual and set changes, the slip sweeps;
 //! * [`sets`](self::sets): the ordered node sets of the factors and the carried slip–slip block.
+mod krylov;
 mod normal;
 mod sets;
 mod tangential;
@@ -54,6 +55,20 @@ fn kernel_id(k: &Kernel) -> [f64; 5] {
         k.poisson_ratio,
     ]
 }
+
+/// How a [`Stepper`] solves its steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepperMode {
+    /// Active sets on updated Cholesky factors (small areas: few direct solves per step).
+    ActiveSet,
+    /// Conjugate gradients on FFT products, warm-started (large areas: O(N log N) per
+    /// iteration, O(N) memory).
+    Krylov,
+}
+
+/// From this many nodes on, [`Stepper::with_scheme`] steps in [`StepperMode::Krylov`] (the
+/// crossover measured in docs/benchmarks.md, "CONTACT-class solvers").
+pub const KRYLOV_MIN_NODES: usize = 3000;
 
 /// Passes of an active-set loop before the step falls back to the iterative solver.
 pub const MAX_OUTER: usize = 40;
@@ -139,6 +154,9 @@ pub struct Stepper {
     scratch: Vec<usize>,
     /// All nodes in slip-sweep order (fixed by the mesh; see [`Stepper::new`]).
     sweep_order: Vec<usize>,
+    /// Active-set or Krylov steps; in Krylov mode the last steps' tractions and displacements.
+    mode: StepperMode,
+    grid_levels: Vec<krylov::GridLevel>,
     pub stats: StepStats,
 }
 
@@ -150,8 +168,20 @@ impl Stepper {
     }
 
     /// The same with the transport scheme `scheme` of the local shift.
+    /// The mode is chosen by the size of the area ([`KRYLOV_MIN_NODES`]).
     pub fn with_scheme(k: &Kernel, scheme: Scheme) -> Self {
+        let mode = if k.mesh.n() >= KRYLOV_MIN_NODES {
+            StepperMode::Krylov
+        } else {
+            StepperMode::ActiveSet
+        };
+        Self::with_mode(k, scheme, mode)
+    }
+
+    /// The same in the given `mode`.
+    pub fn with_mode(k: &Kernel, scheme: Scheme, mode: StepperMode) -> Self {
         let mut s = Self::new_sized(k.mesh.n());
+        s.mode = mode;
         s.kernel_id = kernel_id(k);
         s.scheme = scheme;
         // Sweep order of the slip nodes: leading edge first (x descending), nodes of equal x
@@ -172,15 +202,21 @@ impl Stepper {
         self.scheme
     }
 
+    /// How the steps are solved.
+    pub fn mode(&self) -> StepperMode {
+        self.mode
+    }
+
     /// Back to rest: zero tractions, no warm start (the factors are dropped; counters and the
     /// scheme kept). The transport's order ramps up again from the next step.
     pub fn reset(&mut self) {
-        let (stats, id, scheme) = (self.stats, self.kernel_id, self.scheme);
+        let (stats, id, scheme, mode) = (self.stats, self.kernel_id, self.scheme, self.mode);
         let order = std::mem::take(&mut self.sweep_order);
         *self = Self::new_sized(self.n);
         self.stats = stats;
         self.kernel_id = id;
         self.scheme = scheme;
+        self.mode = mode;
         self.sweep_order = order;
     }
 
@@ -213,6 +249,8 @@ impl Stepper {
             sblock_spare: Vec::new(),
             scratch: vec![usize::MAX; n],
             sweep_order: (0..n).collect(),
+            mode: StepperMode::ActiveSet,
+            grid_levels: Vec::new(),
             stats: StepStats::default(),
         }
     }
@@ -250,6 +288,9 @@ impl Stepper {
         // The rolling parameters too, before the normal problem changes the state: an error must
         // leave the stepper as it was.
         validate_rolling(roll)?;
+        if self.mode == StepperMode::Krylov {
+            return self.step_krylov(k, h, load, roll, tol, max_iter, want_gap);
+        }
         let t0 = std::time::Instant::now();
         let nr = self.normal(k, h, load, tol, max_iter, want_gap)?;
         let t1 = std::time::Instant::now();

@@ -25,7 +25,7 @@ use crate::contact::Kernel;
 #[derive(Debug, Clone)]
 pub(crate) struct TangProduct {
     kind: ProductKind,
-    fft: Option<FftWork>,
+    pub(crate) fft: Option<FftWork>,
     /// (tables) the contact set: its segments and its nodes; u per shift, node-indexed.
     segs: Segments,
     clist: Vec<usize>,
@@ -124,6 +124,9 @@ pub(crate) struct KrylovOutcome {
     pub products: usize,
     pub residual: f64,
     pub converged: bool,
+    /// (FFT products) D p of the returned tractions on the grid, x and y: the displacement a
+    /// later step's transport reads ahead of each node.
+    pub grid: Option<[Vec<f64>; 2]>,
 }
 
 /// Iterations of the CG between two checks of the sets (TangCG's inner iterations).
@@ -277,6 +280,13 @@ pub(crate) fn transient_cg(
     let mut rz_old = 0.0;
     let mut restart = true;
     let mut residual = f64::INFINITY;
+    let debug = std::env::var("RC_DEBUG").is_ok();
+    let inner: usize = std::env::var("RC_INNER")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(INNER);
+    let mut pre = (kind == ProductKind::Fft && std::env::var("RC_PREC").is_ok_and(|v| v == "fft"))
+        .then(|| k.fft.work());
     loop {
         // Exact S at the current tractions, the residual, the sets.
         prod.apply(k, &tx, &ty);
@@ -290,6 +300,10 @@ pub(crate) fn transient_cg(
             break;
         }
         let moved = sets.update(clist, g, &mut tx, &mut ty, &sx, &sy, first);
+        if debug {
+            let ns = clist.iter().filter(|&&q| sets.slip[q]).count();
+            eprintln!("cg: products {} residual {residual:.2e} moved {moved} slip {ns}", prod.products);
+        }
         first = false;
         if moved {
             // (the tractions put on their bound changed p: S again, exactly)
@@ -310,14 +324,43 @@ pub(crate) fn transient_cg(
         for &q in clist {
             (rx[q], ry[q]) = sets.project(q, -sx[q], -sy[q]);
         }
-        for _ in 0..INNER {
-            // z = M⁻¹ r: the diagonal of the Newton matrix (d, or d + λ/g along the tangent)
+        for _ in 0..inner {
+            // z = M⁻¹ r: the diagonal of the Newton matrix (d, or d + λ/g along the tangent),
+            // or the FFT preconditioner (the circulant inverse of D), symmetrised by the
+            // square roots of the slip nodes' scalings d/(d + λ/g).
             let mut rz = 0.0;
-            for &q in clist {
-                let dd = if sets.slip[q] { d + sets.curv[q] } else { d };
-                zx[q] = rx[q] / dd;
-                zy[q] = ry[q] / dd;
-                rz += rx[q] * zx[q] + ry[q] * zy[q];
+            if let Some(w) = pre.as_mut() {
+                for &q in clist {
+                    let sc = if sets.slip[q] {
+                        (d / (d + sets.curv[q])).sqrt()
+                    } else {
+                        1.0
+                    };
+                    zx[q] = sc * rx[q];
+                    zy[q] = sc * ry[q];
+                }
+                k.fft.tangential_inverse(w, &zx, &zy);
+                prod.products += 1;
+                for &q in clist {
+                    let at = k.fft.pos(q);
+                    let (ax, ay) = (w.grid[0][at], w.grid[1][at]);
+                    let (px_, py_) = sets.project(q, ax, ay);
+                    let sc = if sets.slip[q] {
+                        (d / (d + sets.curv[q])).sqrt()
+                    } else {
+                        1.0
+                    };
+                    zx[q] = sc * px_;
+                    zy[q] = sc * py_;
+                    rz += rx[q] * zx[q] + ry[q] * zy[q];
+                }
+            } else {
+                for &q in clist {
+                    let dd = if sets.slip[q] { d + sets.curv[q] } else { d };
+                    zx[q] = rx[q] / dd;
+                    zy[q] = ry[q] / dd;
+                    rz += rx[q] * zx[q] + ry[q] * zy[q];
+                }
             }
             let beta = if restart || rz_old == 0.0 {
                 0.0
@@ -369,6 +412,7 @@ pub(crate) fn transient_cg(
         ty,
         sx,
         sy,
+        grid: prod.fft.map(|w| w.grid),
     }
 }
 
@@ -451,6 +495,7 @@ pub(crate) fn steady_gmres(
         }
     };
     let m = restart_len.max(1);
+    let debug = std::env::var("RC_DEBUG").is_ok();
     let nc = clist.len();
     // Krylov basis: m + 1 vectors of 2 N_c (compact, clist order), and the preconditioned ones.
     let mut basis: Vec<Vec<f64>> = vec![vec![0.0; 2 * nc]; m + 1];
@@ -488,7 +533,12 @@ pub(crate) fn steady_gmres(
         if residual <= tol || prod.products >= max_products || !residual.is_finite() {
             break;
         }
-        if sets.update(clist, g, &mut tx, &mut ty, &sx, &sy, first) {
+        let moved = sets.update(clist, g, &mut tx, &mut ty, &sx, &sy, first);
+        if debug {
+            let ns = clist.iter().filter(|&&q| sets.slip[q]).count();
+            eprintln!("nk: products {} residual {residual:.2e} moved {moved} slip {ns}", prod.products);
+        }
+        if moved {
             prod.apply(k, &tx, &ty);
             slip_of(&prod, &mut sx, &mut sy);
             for &q in clist {
@@ -606,6 +656,7 @@ pub(crate) fn steady_gmres(
         ty,
         sx,
         sy,
+        grid: None,
     }
 }
 

@@ -28,7 +28,7 @@ mod steady;
 mod transient;
 
 pub use krylov::ProductKind;
-use krylov::{steady_gmres, transient_cg, KrylovOutcome};
+pub(crate) use krylov::{steady_gmres, transient_cg, KrylovOutcome};
 pub use scheme::{Scheme, MAX_ORDER};
 pub use steady::solve_steady;
 pub use transient::solve_transient;
@@ -332,12 +332,64 @@ pub fn solve_steady_krylov(
         wy[q] = l * (roll.creep_y + mesh.x[q] * roll.spin) / a[0];
     }
     let c: Vec<f64> = a.iter().map(|v| v / a[0]).collect();
-    let zero = vec![0.0; n];
-    let start = init.unwrap_or((&zero, &zero));
+    let guess = if init.is_none() {
+        Some(strip_guess(k, &clist, &g, &wx, &wy, &c))
+    } else {
+        None
+    };
+    let start = init.unwrap_or_else(|| {
+        let (x, y) = guess.as_ref().expect("the guess");
+        (&x[..], &y[..])
+    });
     let o = steady_gmres(
         k, kind, &clist, &g, &wx, &wy, &c, start, tol, max_iter, STEADY_RESTART,
     );
     finish_krylov(k, o, &contact, &g, a[0], "steady rolling (Newton-GMRES)", tol)
+}
+
+/// A start for steady rolling from rest: the simplified theory (Kalker's FASTSIM) on the lattice
+/// rows, S′ = W′ + L Σ_j c_j p(x + j l) with the local flexibility L = 8a/(3 G C₁₁) (a the
+/// half-length of the patch in x, C₁₁ ≈ 4.5): each row marched from the leading edge, the stick
+/// traction p = −W′/L − Σ_{j≥1} c_j p(x + j l), projected onto the disc. It places the stick and
+/// slip zones about where they are, which saves the Newton iteration most of its set changes.
+fn strip_guess(
+    k: &Kernel,
+    clist: &[usize],
+    g: &[f64],
+    wx: &[f64],
+    wy: &[f64],
+    c: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let mesh = &k.mesh;
+    let n = mesh.n();
+    let (xmin, xmax) = clist
+        .iter()
+        .map(|&q| mesh.x[q])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let half = 0.5 * (xmax - xmin + mesh.l);
+    let flex = 8.0 * half / (3.0 * k.shear_modulus * 4.5);
+    let (mut px, mut py) = (vec![0.0; n], vec![0.0; n]);
+    let mut in_c = vec![false; n];
+    for &q in clist {
+        in_c[q] = true;
+    }
+    for row in &mesh.rows {
+        for m in (0..row.n).rev() {
+            let q = row.start + m;
+            if !in_c[q] {
+                continue;
+            }
+            let (mut vx, mut vy) = (-wx[q] / flex, -wy[q] / flex);
+            for (s, &cs) in c.iter().enumerate().skip(1) {
+                if m + s < row.n {
+                    vx -= cs * px[q + s];
+                    vy -= cs * py[q + s];
+                }
+            }
+            (px[q], py[q]) = project(vx, vy, g[q]);
+        }
+    }
+    (px, py)
 }
 
 /// Krylov dimension of the steady solver's GMRES between two checks of the sets.
@@ -369,7 +421,7 @@ fn check_history(n: usize, history: &History<'_>) -> Result<()> {
     Ok(())
 }
 
-fn finish_krylov(
+pub(crate) fn finish_krylov(
     k: &Kernel,
     o: KrylovOutcome,
     contact: &[bool],

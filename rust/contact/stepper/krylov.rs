@@ -1,0 +1,138 @@
+//! The stepper's Krylov mode, for large areas: each step the normal problem by Polonsky–Keer CG
+//! and the tangential one by TangCG-type conjugate gradients (`tangential/krylov.rs`), both on
+//! FFT products and warm-started from the last step. The displacements D p of the last steps
+//! stay on the FFT grid, where the transport of the next steps reads them ahead of each node
+//! (eq 8): the history costs no product.
+use super::Stepper;
+use crate::contact::normal::{solve_normal_with, NormalLoad, NormalResult};
+use crate::contact::tangential::{
+    assemble, finish_krylov, transient_cg, validate, ProductKind, Rolling, TangentialResult,
+    MAX_ORDER,
+};
+use crate::contact::Kernel;
+use crate::error::Result;
+
+/// One earlier step in Krylov mode: its tractions and D p on the FFT grid (x, y; empty for a
+/// step without traction).
+#[derive(Debug, Clone)]
+pub(super) struct GridLevel {
+    tx: Vec<f64>,
+    ty: Vec<f64>,
+    u: [Vec<f64>; 2],
+}
+
+impl Stepper {
+    /// One step in Krylov mode (see the module doc); the same results as the active-set mode
+    /// to the tolerance.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn step_krylov(
+        &mut self,
+        k: &Kernel,
+        h: &[f64],
+        load: NormalLoad,
+        roll: &Rolling,
+        tol: f64,
+        max_iter: usize,
+        want_gap: bool,
+    ) -> Result<(NormalResult, TangentialResult)> {
+        let t0 = std::time::Instant::now();
+        let warm = self.pressure.iter().any(|&v| v > 0.0);
+        let init = warm.then(|| self.pressure.clone());
+        let mut nr = solve_normal_with(k, h, load, init.as_deref(), tol, max_iter, ProductKind::Fft)?;
+        self.stats.normal_passes += nr.iterations;
+        self.pressure.copy_from_slice(&nr.pressure);
+        let t1 = std::time::Instant::now();
+        let pz = &nr.pressure;
+        validate(k, pz, roll, tol, max_iter)?;
+        let n = self.n;
+        let mesh = &k.mesh;
+        let contact: Vec<bool> = pz.iter().map(|&v| v > 0.0).collect();
+        let g: Vec<f64> = pz.iter().map(|&v| roll.friction * v).collect();
+        let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+        let a = self.scheme.coefficients(self.grid_levels.len());
+        let (tr, level) = if clist.is_empty() {
+            let z = vec![0.0; n];
+            let r = assemble(k, z.clone(), z.clone(), z.clone(), z, &contact, &g, 0, 0.0);
+            (r, None)
+        } else {
+            // b′ = W/a₀ + Σ_j (a_j/a₀) u_{n+1−j}(x + j l), read on the grid
+            let l = mesh.l;
+            let (mut bx, mut by) = (vec![0.0; n], vec![0.0; n]);
+            for &q in &clist {
+                bx[q] = l * (roll.creep_x - mesh.y[q] * roll.spin) / a[0];
+                by[q] = l * (roll.creep_y + mesh.x[q] * roll.spin) / a[0];
+            }
+            let used = (a.len() - 1).min(self.grid_levels.len());
+            for (j, lv) in self.grid_levels[..used].iter().enumerate() {
+                if lv.u[0].is_empty() {
+                    continue;
+                }
+                let c = a[j + 1] / a[0];
+                for &q in &clist {
+                    let at = k.fft.pos(q) + j + 1;
+                    bx[q] += c * lv.u[0][at];
+                    by[q] += c * lv.u[1][at];
+                }
+            }
+            let zero = vec![0.0; n];
+            // The start: the last step's tractions, extrapolated linearly from the two last
+            // (the tractions evolve smoothly from step to step).
+            let extrap = std::env::var("RC_EXTRAP").is_ok() && self.grid_levels.len() >= 2;
+            let (ex, ey): (Vec<f64>, Vec<f64>) = if extrap {
+                let (l0, l1) = (&self.grid_levels[0], &self.grid_levels[1]);
+                (
+                    (0..n).map(|q| 2.0 * l0.tx[q] - l1.tx[q]).collect(),
+                    (0..n).map(|q| 2.0 * l0.ty[q] - l1.ty[q]).collect(),
+                )
+            } else {
+                (Vec::new(), Vec::new())
+            };
+            let start = if extrap {
+                (&ex[..], &ey[..])
+            } else {
+                self.grid_levels
+                    .first()
+                    .map_or((&zero[..], &zero[..]), |lv| (&lv.tx[..], &lv.ty[..]))
+            };
+            let mut o = transient_cg(
+                k,
+                ProductKind::Fft,
+                &clist,
+                &g,
+                &bx,
+                &by,
+                start,
+                tol,
+                max_iter,
+            );
+            self.stats.tangential_passes += o.products;
+            let u = o.grid.take().unwrap_or_default();
+            let r = finish_krylov(
+                k,
+                o,
+                &contact,
+                &g,
+                a[0],
+                "tangential contact (conjugate gradients, stepper)",
+                tol,
+            )?;
+            (r, Some(u))
+        };
+        let lv = GridLevel {
+            tx: tr.tx.clone(),
+            ty: tr.ty.clone(),
+            u: level.unwrap_or_default(),
+        };
+        self.grid_levels.insert(0, lv);
+        self.grid_levels.truncate(self.scheme.order().min(MAX_ORDER));
+        if !want_gap {
+            nr.gap = Vec::new();
+        }
+        self.stats.last_normal_s = (t1 - t0).as_secs_f64();
+        self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
+        self.stats.normal_s += self.stats.last_normal_s;
+        self.stats.tangential_s += self.stats.last_tangential_s;
+        self.stats.steps += 1;
+        Ok((nr, tr))
+    }
+}
