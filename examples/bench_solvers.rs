@@ -10,13 +10,16 @@
 //!
 //! `cargo run --release --example bench_solvers [m=10,20,40] [tol=1e-6] [amp_um=0]
 //! [crossings=2] [solvers=all]`
-//! `solvers`: a comma list of `gs` (projected Gauss–Seidel), `stepper` (the active-set
-//! stepper, normal included), `cg-tables`, `cg-fft`, `steady-old`, `steady-tables`,
-//! `steady-fft`, or `all`.
+//! `solvers`: a comma list of `gs` (projected Gauss–Seidel), `cg-tables`, `cg-fft`,
+//! `steady-old` (pseudo-time), `steady-tables`, `steady-fft` (Newton–GMRES), the stepper with
+//! its normal problem: `stepper` (active sets), `kstep` (the stepper's Krylov mode), `auto` (the
+//! mode [`Stepper::with_scheme`] chooses), or `all`. `RC_REPS` repeats the stepper runs,
+//! interleaved (A/B on a loaded machine).
 use railcorr::contact::{
-    solve_steady_krylov, solve_transient_krylov, ProductKind, Scheme, StepperMode,
+    solve_steady_krylov, solve_steady_pseudo_time, solve_transient_krylov, ProductKind, Scheme,
+    StepperMode,
 };
-use railcorr::{solve_normal, solve_steady, solve_transient, Kernel, NormalLoad, Rolling, Stepper};
+use railcorr::{solve_normal, solve_transient, Kernel, NormalLoad, Rolling, Stepper};
 use std::time::Instant;
 
 const A: f64 = 7.46e-3;
@@ -72,8 +75,7 @@ fn main() {
             (0..n)
                 .map(|q| {
                     let (x, y) = (mesh.x[q], mesh.y[q]);
-                    x * x + y * y / 0.6
-                        + amp * (2.0 * std::f64::consts::PI * (x + s) / 0.04).sin()
+                    x * x + y * y / 0.6 + amp * (2.0 * std::f64::consts::PI * (x + s) / 0.04).sin()
                 })
                 .collect()
         };
@@ -84,12 +86,11 @@ fn main() {
         let pz = nr.pressure.clone();
         let nc = pz.iter().filter(|&&v| v > 0.0).count();
         println!(
-            "\na/{m}: l {:.4} mm, N {n}, contact {nc}, FFT grid {} x {} ({} clamped), set-up \
+            "\na/{m}: l {:.4} mm, N {n}, contact {nc}, FFT grid {} x {}, set-up \
              {:.1} ms, normal (PK, cold, 1e-10) {:.2} ms in {} it",
             l * 1e3,
             k.fft().mi,
             k.fft().mj,
-            k.fft().clamped,
             k.setup_time() * 1e3,
             t_normal * 1e3,
             nr.iterations
@@ -133,7 +134,7 @@ fn main() {
                 let t = Instant::now();
                 let r = match kind {
                     Some(kd) => solve_steady_krylov(&k, &pz, &roll, None, scheme, tol, 5000, kd),
-                    None => solve_steady(&k, &pz, &roll, None, scheme, tol, 100000),
+                    None => solve_steady_pseudo_time(&k, &pz, &roll, None, scheme, tol, 100000),
                 };
                 times.push(t.elapsed().as_secs_f64() * 1e3);
                 res = Some(r);
@@ -163,8 +164,8 @@ fn main() {
         let mut pzs = Vec::with_capacity(steps);
         let mut prev: Option<Vec<f64>> = None;
         for h in &hs {
-            let r = solve_normal(&k, h, NormalLoad::Force(100e3), prev.as_deref(), tol, 5000)
-                .unwrap();
+            let r =
+                solve_normal(&k, h, NormalLoad::Force(100e3), prev.as_deref(), tol, 5000).unwrap();
             prev = Some(r.pressure.clone());
             pzs.push(r.pressure);
         }
@@ -187,9 +188,9 @@ fn main() {
                     levels.iter().map(|(x, y)| (&x[..], &y[..])).collect();
                 let t = Instant::now();
                 let r = match kind {
-                    Some(kd) => solve_transient_krylov(
-                        &k, pz, &roll, &hist, None, scheme, tol, 5000, kd,
-                    ),
+                    Some(kd) => {
+                        solve_transient_krylov(&k, pz, &roll, &hist, None, scheme, tol, 5000, kd)
+                    }
                     None => solve_transient(&k, pz, &roll, &hist, None, scheme, tol, 100000),
                 }
                 .unwrap();
@@ -226,38 +227,65 @@ fn main() {
                 reference = Some(out);
             }
         }
-        for (name, mode) in [
-            ("stepper", None),
-            ("kstep", Some(StepperMode::Krylov)),
-        ] {
-            if !want(name) {
-                continue;
-            }
-            let mut st = match mode {
-                Some(md) => Stepper::with_mode(&k, scheme, md),
-                None => Stepper::with_scheme(&k, scheme),
-            };
-            let p0 = st.stats.tangential_passes;
-            let t = Instant::now();
-            let mut tt = 0.0;
-            let mut done = 0;
-            for h in &hs {
-                st.step(&k, h, NormalLoad::Force(100e3), &roll, tol, 5000, false)
-                    .unwrap();
-                tt += st.stats.last_tangential_s;
-                done += 1;
-                if t.elapsed().as_secs_f64() > 120.0 {
-                    break;
+        // The stepper (normal problem included), each mode, interleaved `reps` times; the
+        // tractions compared with the first mode run.
+        let mut first: Option<Vec<(Vec<f64>, Vec<f64>)>> = None;
+        let reps = std::env::var("RC_REPS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1);
+        for rep in 0..reps {
+            for (name, mode) in [
+                ("stepper", Some(StepperMode::ActiveSet)),
+                ("kstep", Some(StepperMode::Krylov)),
+                ("auto", None),
+            ] {
+                if !want(name) {
+                    continue;
+                }
+                let mut st = match mode {
+                    Some(md) => Stepper::with_mode(&k, scheme, md),
+                    None => Stepper::with_scheme(&k, scheme),
+                };
+                let t = Instant::now();
+                let (mut tw, mut out) = (Vec::new(), Vec::new());
+                let mut passes = Vec::new();
+                for h in &hs {
+                    let (p0, t0) = (st.stats.tangential_passes, Instant::now());
+                    let (_, tr) = st
+                        .step(&k, h, NormalLoad::Force(100e3), &roll, tol, 5000, false)
+                        .unwrap();
+                    tw.push(t0.elapsed().as_secs_f64() * 1e3);
+                    passes.push(st.stats.tangential_passes - p0);
+                    out.push((tr.tx, tr.ty));
+                    if t.elapsed().as_secs_f64() > 120.0 {
+                        break;
+                    }
+                }
+                let done = out.len();
+                let diff = first.as_ref().map_or(0.0, |rf| {
+                    rf.iter()
+                        .zip(&out)
+                        .map(|(a, b)| maxdiff(&a.0, &b.0).max(maxdiff(&a.1, &b.1)))
+                        .fold(0.0, f64::max)
+                        / (0.35 * nr.max_pressure)
+                });
+                let mut warm = tw[done / 2..].to_vec();
+                let wp = passes[done / 2..].iter().sum::<usize>() as f64 / (done - done / 2) as f64;
+                println!(
+                    "  {name:10} [{rep}] start-up {done} steps: mean {:8.3} ms/step, second half \
+                     median {:8.3} ms ({:.1} passes/products), {:.1} per step overall, \
+                     mode {:?}, max |dt|/g vs first {diff:.1e}",
+                    tw.iter().sum::<f64>() / done as f64,
+                    median(&mut warm),
+                    wp,
+                    st.stats.tangential_passes as f64 / done as f64,
+                    st.mode()
+                );
+                if first.is_none() {
+                    first = Some(out);
                 }
             }
-            println!(
-                "  {name:10} start-up {done} steps: mean {:8.3} ms/step (tangential {:8.3}), \
-                 {:.1} tangential passes/products per step, mode {:?}",
-                t.elapsed().as_secs_f64() * 1e3 / done as f64,
-                tt * 1e3 / done as f64,
-                (st.stats.tangential_passes - p0) as f64 / done as f64,
-                st.mode()
-            );
         }
     }
 }

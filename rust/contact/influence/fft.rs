@@ -35,7 +35,6 @@ pub enum ProductKind {
     Tables,
 }
 
-
 /// The plans, the node-to-grid map and the kernel spectra of one potential area.
 #[derive(Clone)]
 pub struct Convolver {
@@ -53,11 +52,6 @@ pub struct Convolver {
     inv: Arc<dyn Fft<f64>>,
     /// Real spectra of the blocks [33, 11, 22, 12] (column-major: kc × m_j + kj), / (m_i m_j).
     spec: [Vec<f64>; 4],
-    /// The spectra of the circulant inverses (33; then the 2×2 block [11, 22, 12]), / (m_i m_j):
-    /// the FFT preconditioner (Vollebregt 2014), positive where the circulant is.
-    ispec: [Vec<f64>; 4],
-    /// Frequencies where the circulant was not positive definite (clamped).
-    pub clamped: usize,
 }
 
 impl fmt::Debug for Convolver {
@@ -128,8 +122,6 @@ impl Convolver {
             fwd: cp.plan_fft_forward(mj),
             inv: cp.plan_fft_inverse(mj),
             spec: [Vec::new(), Vec::new(), Vec::new(), Vec::new()],
-            ispec: [Vec::new(), Vec::new(), Vec::new(), Vec::new()],
-            clamped: 0,
         };
         // The kernels placed circularly over the whole grid (all m_j rows loaded).
         let scale = 1.0 / (mi * mj) as f64;
@@ -147,38 +139,6 @@ impl Convolver {
             c.forward_rows(&mut w, 0, mj);
             c.spec[b as usize] = w.spec[0].iter().map(|z| z.re * scale).collect();
         }
-        // Inverse spectra: 1/K̂ (and the 2×2 block inverse) of the true spectrum K̂ = spec/scale,
-        // times scale again for the normalisation of the inverse transform.
-        let s2 = scale * scale;
-        // (the self-coefficients bound the spectra from above; far below them the circulant
-        // is clamped at the local stiffness instead)
-        let (d0, d3) = (tables.get(Block::B11, 0, 0), tables.get(Block::B33, 0, 0));
-        let len = c.spec[0].len();
-        let mut inv = [vec![0.0; len], vec![0.0; len], vec![0.0; len], vec![0.0; len]];
-        let mut clamped = 0;
-        for q in 0..len {
-            let k33 = c.spec[0][q];
-            inv[0][q] = if k33 > 1e-3 * d3 * scale {
-                s2 / k33
-            } else {
-                clamped += 1;
-                scale / d3
-            };
-            let (a, b, e) = (c.spec[1][q], c.spec[2][q], c.spec[3][q]);
-            let det = a * b - e * e;
-            if a > 0.0 && det > 1e-6 * (a * b) && a > 1e-3 * d0 * scale {
-                inv[1][q] = s2 * b / det;
-                inv[2][q] = s2 * a / det;
-                inv[3][q] = -s2 * e / det;
-            } else {
-                clamped += 1;
-                inv[1][q] = scale / d0;
-                inv[2][q] = scale / d0;
-                inv[3][q] = 0.0;
-            }
-        }
-        c.ispec = inv;
-        c.clamped = clamped;
         c
     }
 
@@ -188,17 +148,17 @@ impl Convolver {
     }
 
     fn work_rows(&self, rows: usize) -> FftWork {
-        let sr = self
-            .r2c
-            .get_scratch_len()
-            .max(self.c2r.get_scratch_len());
+        let sr = self.r2c.get_scratch_len().max(self.c2r.get_scratch_len());
         let sc = self
             .fwd
             .get_inplace_scratch_len()
             .max(self.inv.get_inplace_scratch_len());
         FftWork {
             grid: [vec![0.0; rows * self.mi], vec![0.0; rows * self.mi]],
-            rows: [vec![C64::default(); rows * self.hc], vec![C64::default(); rows * self.hc]],
+            rows: [
+                vec![C64::default(); rows * self.hc],
+                vec![C64::default(); rows * self.hc],
+            ],
             spec: [
                 vec![C64::default(); self.hc * self.mj],
                 vec![C64::default(); self.hc * self.mj],
@@ -287,38 +247,15 @@ impl Convolver {
 
     /// (u_x, u_y) = D (p_x, p_y) (blocks 11, 12, 22) on the grid (`w.grid[0]`, `w.grid[1]`).
     pub fn tangential(&self, w: &mut FftWork, px: &[f64], py: &[f64]) {
-        self.tangential_with(w, px, py, &self.spec[1], &self.spec[2], &self.spec[3]);
-    }
-
-    /// The circulant inverse of the tangential blocks applied to (p_x, p_y) on the grid: the
-    /// FFT preconditioner of the tangential solvers.
-    pub fn tangential_inverse(&self, w: &mut FftWork, px: &[f64], py: &[f64]) {
-        self.tangential_with(w, px, py, &self.ispec[1], &self.ispec[2], &self.ispec[3]);
-    }
-
-    /// The circulant inverse of D33 applied to p on the grid (the normal preconditioner).
-    pub fn normal_inverse(&self, w: &mut FftWork, p: &[f64]) {
-        self.scatter(w, 0, p);
-        self.forward_rows(w, 0, self.nj);
-        for (z, &c) in w.spec[0].iter_mut().zip(&self.ispec[0]) {
-            *z *= c;
-        }
-        self.inverse(w, 0);
-    }
-
-    fn tangential_with(
-        &self,
-        w: &mut FftWork,
-        px: &[f64],
-        py: &[f64],
-        k11: &[f64],
-        k22: &[f64],
-        k12: &[f64],
-    ) {
         self.scatter(w, 0, px);
         self.scatter(w, 1, py);
         self.forward_rows(w, 0, self.nj);
         self.forward_rows(w, 1, self.nj);
+        let (k11, k22, k12) = (
+            &self.spec[Block::B11 as usize],
+            &self.spec[Block::B22 as usize],
+            &self.spec[Block::B12 as usize],
+        );
         let [sx, sy] = &mut w.spec;
         for (q, (zx, zy)) in sx.iter_mut().zip(sy.iter_mut()).enumerate() {
             let (a, b) = (*zx, *zy);
@@ -399,7 +336,9 @@ mod tests {
             // a deterministic pseudo-random load
             let mut s = 12345u64;
             let mut rnd = || {
-                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
             };
             let px: Vec<f64> = (0..n).map(|_| rnd()).collect();

@@ -6,11 +6,11 @@
 use super::Stepper;
 use crate::contact::normal::{solve_normal_with, NormalLoad, NormalResult};
 use crate::contact::tangential::{
-    assemble, finish_krylov, transient_cg, validate, ProductKind, Rolling, TangentialResult,
-    MAX_ORDER,
+    assemble, finish_krylov, solve_transient, transient_cg, validate, ProductKind, Rolling,
+    TangentialResult, MAX_ORDER,
 };
 use crate::contact::Kernel;
-use crate::error::Result;
+use crate::error::{KernelError, Result};
 
 /// One earlier step in Krylov mode: its tractions and D p on the FFT grid (x, y; empty for a
 /// step without traction).
@@ -38,7 +38,8 @@ impl Stepper {
         let t0 = std::time::Instant::now();
         let warm = self.pressure.iter().any(|&v| v > 0.0);
         let init = warm.then(|| self.pressure.clone());
-        let mut nr = solve_normal_with(k, h, load, init.as_deref(), tol, max_iter, ProductKind::Fft)?;
+        let mut nr =
+            solve_normal_with(k, h, load, init.as_deref(), tol, max_iter, ProductKind::Fft)?;
         self.stats.normal_passes += nr.iterations;
         self.pressure.copy_from_slice(&nr.pressure);
         let t1 = std::time::Instant::now();
@@ -74,26 +75,19 @@ impl Stepper {
                     by[q] += c * lv.u[1][at];
                 }
             }
-            let zero = vec![0.0; n];
             // The start: the last step's tractions, extrapolated linearly from the two last
-            // (the tractions evolve smoothly from step to step).
-            let extrap = std::env::var("RC_EXTRAP").is_ok() && self.grid_levels.len() >= 2;
-            let (ex, ey): (Vec<f64>, Vec<f64>) = if extrap {
-                let (l0, l1) = (&self.grid_levels[0], &self.grid_levels[1]);
-                (
+            // once there are two (the tractions evolve smoothly from step to step; measured at
+            // a/20 in the start-up from rest: 38.5 products a step against 45.3 from the last
+            // step's tractions alone). The CG projects the start onto the discs.
+            let (sx0, sy0): (Vec<f64>, Vec<f64>) = match &self.grid_levels[..] {
+                [l0, l1, ..] => (
                     (0..n).map(|q| 2.0 * l0.tx[q] - l1.tx[q]).collect(),
                     (0..n).map(|q| 2.0 * l0.ty[q] - l1.ty[q]).collect(),
-                )
-            } else {
-                (Vec::new(), Vec::new())
+                ),
+                [l0] => (l0.tx.clone(), l0.ty.clone()),
+                [] => (vec![0.0; n], vec![0.0; n]),
             };
-            let start = if extrap {
-                (&ex[..], &ey[..])
-            } else {
-                self.grid_levels
-                    .first()
-                    .map_or((&zero[..], &zero[..]), |lv| (&lv.tx[..], &lv.ty[..]))
-            };
+            let start = (&sx0[..], &sy0[..]);
             let mut o = transient_cg(
                 k,
                 ProductKind::Fft,
@@ -103,11 +97,11 @@ impl Stepper {
                 &by,
                 start,
                 tol,
-                max_iter,
+                max_iter.min(self.max_products),
             );
             self.stats.tangential_passes += o.products;
             let u = o.grid.take().unwrap_or_default();
-            let r = finish_krylov(
+            let cg = finish_krylov(
                 k,
                 o,
                 &contact,
@@ -115,8 +109,35 @@ impl Stepper {
                 a[0],
                 "tangential contact (conjugate gradients, stepper)",
                 tol,
-            )?;
-            (r, Some(u))
+            );
+            match cg {
+                Ok(r) => (r, Some(u)),
+                // Not converged within `max_iter` products: projected Gauss–Seidel from the
+                // same start and history (like the active-set mode's fallback), and its
+                // displacements by one product.
+                Err(KernelError::Convergence { .. }) => {
+                    self.stats.tangential_fallbacks += 1;
+                    let hist: Vec<(&[f64], &[f64])> = self
+                        .grid_levels
+                        .iter()
+                        .map(|lv| (&lv.tx[..], &lv.ty[..]))
+                        .collect();
+                    let r = solve_transient(
+                        k,
+                        pz,
+                        roll,
+                        &hist,
+                        Some(start),
+                        self.scheme,
+                        tol,
+                        max_iter,
+                    )?;
+                    let mut w = k.fft.work();
+                    k.fft.tangential(&mut w, &r.tx, &r.ty);
+                    (r, Some(w.grid))
+                }
+                Err(e) => return Err(e),
+            }
         };
         let lv = GridLevel {
             tx: tr.tx.clone(),
@@ -124,7 +145,8 @@ impl Stepper {
             u: level.unwrap_or_default(),
         };
         self.grid_levels.insert(0, lv);
-        self.grid_levels.truncate(self.scheme.order().min(MAX_ORDER));
+        self.grid_levels
+            .truncate(self.scheme.order().min(MAX_ORDER));
         if !want_gap {
             nr.gap = Vec::new();
         }

@@ -68,7 +68,7 @@ pub enum StepperMode {
 
 /// From this many nodes on, [`Stepper::with_scheme`] steps in [`StepperMode::Krylov`] (the
 /// crossover measured in docs/benchmarks.md, "CONTACT-class solvers").
-pub const KRYLOV_MIN_NODES: usize = 3000;
+pub const KRYLOV_MIN_NODES: usize = 1000;
 
 /// Passes of an active-set loop before the step falls back to the iterative solver.
 pub const MAX_OUTER: usize = 40;
@@ -157,6 +157,9 @@ pub struct Stepper {
     /// Active-set or Krylov steps; in Krylov mode the last steps' tractions and displacements.
     mode: StepperMode,
     grid_levels: Vec<krylov::GridLevel>,
+    /// Products of a Krylov-mode CG before its fallback (`usize::MAX`, i.e. `max_iter`;
+    /// lowered only in the tests that force fallbacks).
+    max_products: usize,
     pub stats: StepStats,
 }
 
@@ -251,6 +254,7 @@ impl Stepper {
             sweep_order: (0..n).collect(),
             mode: StepperMode::ActiveSet,
             grid_levels: Vec::new(),
+            max_products: usize::MAX,
             stats: StepStats::default(),
         }
     }

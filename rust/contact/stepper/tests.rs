@@ -587,3 +587,77 @@ fn stepper_full_sliding_and_no_contact_and_reset() {
     let e = st.step(&k, &bad, NormalLoad::Force(1e3), &roll, 1e-9, 10, true);
     assert!(matches!(e, Err(KernelError::Config { ref field, .. }) if field == "h"));
 }
+
+/// The rolling of the Krylov-mode tests: lateral creepage and spin besides ξ.
+fn spin_rolling() -> Rolling {
+    Rolling {
+        creep_x: 1.5e-3,
+        creep_y: -5e-4,
+        spin: 0.4,
+        friction: 0.35,
+    }
+}
+
+#[test]
+fn krylov_mode_equals_the_iterative_solvers_for_every_scheme() {
+    // The Krylov mode (PK and TangCG on FFT products, the earlier steps' displacements read
+    // on the FFT grid) from rest over 30 mm of the corrugated rail, with lateral creepage and
+    // spin, through three steps without contact (the load off and on again), every scheme.
+    let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    for scheme in [Scheme::Paper, Scheme::Bdf2, Scheme::Bdf3] {
+        let st = Stepper::with_mode(&k, scheme, StepperMode::Krylov);
+        let h = |s: usize| h_at(&k, s as f64 * k.mesh.l, 10e-6);
+        let load = |s: usize| NormalLoad::Force(if (12..15).contains(&s) { 0.0 } else { 100e3 });
+        let (dp, dt, st) = compare_with(&k, st, 30, h, load, |_| spin_rolling(), 1e-9);
+        assert!(dp < 2e-8 && dt < 2e-8, "{scheme:?}: dp {dp:e} dt {dt:e}");
+        assert_eq!(st.mode(), StepperMode::Krylov);
+        assert_eq!(st.stats.tangential_fallbacks, 0, "{:?}", st.stats);
+        // (TangCG warm-started: tens of products a step, not hundreds of sweeps)
+        assert!(st.stats.tangential_passes < 60 * 30, "{:?}", st.stats);
+    }
+}
+
+#[test]
+fn krylov_mode_falls_back_to_gauss_seidel_and_resets() {
+    // CG cut at two products: every step with contact falls back to projected Gauss–Seidel
+    // (from the same start and history), and the steps still equal the iterative solvers;
+    // after `reset` the mode is kept and the first step is a step from rest again.
+    let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    let mut st = Stepper::with_mode(&k, Scheme::Bdf3, StepperMode::Krylov);
+    st.max_products = 2;
+    let h = |s: usize| h_at(&k, s as f64 * k.mesh.l, 10e-6);
+    let (dp, dt, mut st) = compare_with(
+        &k,
+        st,
+        8,
+        h,
+        |_| NormalLoad::Force(100e3),
+        |_| paper_rolling(),
+        1e-9,
+    );
+    assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e}");
+    assert_eq!(st.stats.tangential_fallbacks, 8, "{:?}", st.stats);
+    st.reset();
+    st.max_products = usize::MAX;
+    assert_eq!(st.mode(), StepperMode::Krylov);
+    let (dp, dt, _) = compare_with(
+        &k,
+        st,
+        3,
+        h,
+        |_| NormalLoad::Force(100e3),
+        |_| paper_rolling(),
+        1e-9,
+    );
+    assert!(dp < 2e-8 && dt < 2e-8, "after reset: dp {dp:e} dt {dt:e}");
+}
+
+#[test]
+fn the_mode_follows_the_size_of_the_area() {
+    let small = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    assert!(small.mesh.n() < KRYLOV_MIN_NODES);
+    assert_eq!(Stepper::new(&small).mode(), StepperMode::ActiveSet);
+    let large = Kernel::new(0.4e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    assert!(large.mesh.n() >= KRYLOV_MIN_NODES);
+    assert_eq!(Stepper::new(&large).mode(), StepperMode::Krylov);
+}

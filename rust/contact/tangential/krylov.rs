@@ -56,8 +56,16 @@ impl TangProduct {
             },
             clist: clist.to_vec(),
             in_c: mask,
-            ux: if tables { vec![vec![0.0; n]; shifts] } else { Vec::new() },
-            uy: if tables { vec![vec![0.0; n]; shifts] } else { Vec::new() },
+            ux: if tables {
+                vec![vec![0.0; n]; shifts]
+            } else {
+                Vec::new()
+            },
+            uy: if tables {
+                vec![vec![0.0; n]; shifts]
+            } else {
+                Vec::new()
+            },
             shifts,
             products: 0,
         }
@@ -279,14 +287,7 @@ pub(crate) fn transient_cg(
     let mut first = true;
     let mut rz_old = 0.0;
     let mut restart = true;
-    let mut residual = f64::INFINITY;
-    let debug = std::env::var("RC_DEBUG").is_ok();
-    let inner: usize = std::env::var("RC_INNER")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(INNER);
-    let mut pre = (kind == ProductKind::Fft && std::env::var("RC_PREC").is_ok_and(|v| v == "fft"))
-        .then(|| k.fft.work());
+    let mut residual;
     loop {
         // Exact S at the current tractions, the residual, the sets.
         prod.apply(k, &tx, &ty);
@@ -300,10 +301,6 @@ pub(crate) fn transient_cg(
             break;
         }
         let moved = sets.update(clist, g, &mut tx, &mut ty, &sx, &sy, first);
-        if debug {
-            let ns = clist.iter().filter(|&&q| sets.slip[q]).count();
-            eprintln!("cg: products {} residual {residual:.2e} moved {moved} slip {ns}", prod.products);
-        }
         first = false;
         if moved {
             // (the tractions put on their bound changed p: S again, exactly)
@@ -324,43 +321,14 @@ pub(crate) fn transient_cg(
         for &q in clist {
             (rx[q], ry[q]) = sets.project(q, -sx[q], -sy[q]);
         }
-        for _ in 0..inner {
-            // z = M⁻¹ r: the diagonal of the Newton matrix (d, or d + λ/g along the tangent),
-            // or the FFT preconditioner (the circulant inverse of D), symmetrised by the
-            // square roots of the slip nodes' scalings d/(d + λ/g).
+        for _ in 0..INNER {
+            // z = M⁻¹ r: the diagonal of the Newton matrix (d, or d + λ/g along the tangent)
             let mut rz = 0.0;
-            if let Some(w) = pre.as_mut() {
-                for &q in clist {
-                    let sc = if sets.slip[q] {
-                        (d / (d + sets.curv[q])).sqrt()
-                    } else {
-                        1.0
-                    };
-                    zx[q] = sc * rx[q];
-                    zy[q] = sc * ry[q];
-                }
-                k.fft.tangential_inverse(w, &zx, &zy);
-                prod.products += 1;
-                for &q in clist {
-                    let at = k.fft.pos(q);
-                    let (ax, ay) = (w.grid[0][at], w.grid[1][at]);
-                    let (px_, py_) = sets.project(q, ax, ay);
-                    let sc = if sets.slip[q] {
-                        (d / (d + sets.curv[q])).sqrt()
-                    } else {
-                        1.0
-                    };
-                    zx[q] = sc * px_;
-                    zy[q] = sc * py_;
-                    rz += rx[q] * zx[q] + ry[q] * zy[q];
-                }
-            } else {
-                for &q in clist {
-                    let dd = if sets.slip[q] { d + sets.curv[q] } else { d };
-                    zx[q] = rx[q] / dd;
-                    zy[q] = ry[q] / dd;
-                    rz += rx[q] * zx[q] + ry[q] * zy[q];
-                }
+            for &q in clist {
+                let dd = if sets.slip[q] { d + sets.curv[q] } else { d };
+                zx[q] = rx[q] / dd;
+                zy[q] = ry[q] / dd;
+                rz += rx[q] * zx[q] + ry[q] * zy[q];
             }
             let beta = if restart || rz_old == 0.0 {
                 0.0
@@ -495,7 +463,6 @@ pub(crate) fn steady_gmres(
         }
     };
     let m = restart_len.max(1);
-    let debug = std::env::var("RC_DEBUG").is_ok();
     let nc = clist.len();
     // Krylov basis: m + 1 vectors of 2 N_c (compact, clist order), and the preconditioned ones.
     let mut basis: Vec<Vec<f64>> = vec![vec![0.0; 2 * nc]; m + 1];
@@ -503,7 +470,7 @@ pub(crate) fn steady_gmres(
     let mut hess = vec![0.0; (m + 1) * m];
     let (mut px, mut py) = (vec![0.0; n], vec![0.0; n]);
     let mut first = true;
-    let mut residual = f64::INFINITY;
+    let mut residual;
     // Right preconditioner: z = R y, diagonal then M⁻¹ along the rows (leading edge first; the
     // slip nodes' tangent projection, the recurrence through the stick nodes only).
     let precondition = |sets: &Sets, y: &[f64], z: &mut [f64]| {
@@ -533,12 +500,7 @@ pub(crate) fn steady_gmres(
         if residual <= tol || prod.products >= max_products || !residual.is_finite() {
             break;
         }
-        let moved = sets.update(clist, g, &mut tx, &mut ty, &sx, &sy, first);
-        if debug {
-            let ns = clist.iter().filter(|&&q| sets.slip[q]).count();
-            eprintln!("nk: products {} residual {residual:.2e} moved {moved} slip {ns}", prod.products);
-        }
-        if moved {
+        if sets.update(clist, g, &mut tx, &mut ty, &sx, &sy, first) {
             prod.apply(k, &tx, &ty);
             slip_of(&prod, &mut sx, &mut sy);
             for &q in clist {
@@ -702,8 +664,8 @@ pub(crate) fn carried_rhs_fft(
 mod tests {
     use super::ProductKind;
     use crate::contact::tangential::{
-        solve_steady, solve_steady_krylov, solve_transient, solve_transient_krylov, Rolling,
-        Scheme,
+        solve_steady_krylov, solve_steady_pseudo_time, solve_transient, solve_transient_krylov,
+        Rolling, Scheme,
     };
     use crate::{solve_normal, Kernel, NormalLoad};
 
@@ -752,8 +714,8 @@ mod tests {
                     let (k, pz) = case(10e-6, step as f64 * 1e-3);
                     let hist: Vec<(&[f64], &[f64])> =
                         levels.iter().map(|(x, y)| (&x[..], &y[..])).collect();
-                    let gs = solve_transient(&k, &pz, &roll, &hist, None, scheme, tol, 10000)
-                        .unwrap();
+                    let gs =
+                        solve_transient(&k, &pz, &roll, &hist, None, scheme, tol, 10000).unwrap();
                     let cg = solve_transient_krylov(
                         &k, &pz, &roll, &hist, None, scheme, tol, 5000, kind,
                     )
@@ -763,8 +725,14 @@ mod tests {
                     let dt = diff(&gs.tx, &cg.tx).max(diff(&gs.ty, &cg.ty)) / g;
                     let ds = diff(&gs.sx, &cg.sx).max(diff(&gs.sy, &cg.sy)) / (d * g);
                     assert!(cg.residual <= tol);
-                    assert!(dt < 50.0 * tol, "{scheme:?} {kind:?} step {step}: dt {dt:e}");
-                    assert!(ds < 200.0 * tol, "{scheme:?} {kind:?} step {step}: ds {ds:e}");
+                    assert!(
+                        dt < 50.0 * tol,
+                        "{scheme:?} {kind:?} step {step}: dt {dt:e}"
+                    );
+                    assert!(
+                        ds < 200.0 * tol,
+                        "{scheme:?} {kind:?} step {step}: ds {ds:e}"
+                    );
                     assert!((gs.force_x - cg.force_x).abs() < 1e-6 * 35e3);
                     worst = worst.max(dt);
                     levels.insert(0, (gs.tx, gs.ty));
@@ -803,7 +771,8 @@ mod tests {
             let (k, pz) = case(amp, 0.0);
             let g = roll.friction * pz.iter().copied().fold(0.0, f64::max);
             for scheme in [Scheme::Paper, Scheme::Bdf2, Scheme::Bdf3] {
-                let old = solve_steady(&k, &pz, &roll, None, scheme, tol, 100000).unwrap();
+                let old =
+                    solve_steady_pseudo_time(&k, &pz, &roll, None, scheme, tol, 100000).unwrap();
                 for kind in [ProductKind::Tables, ProductKind::Fft] {
                     let new =
                         solve_steady_krylov(&k, &pz, &roll, None, scheme, tol, 5000, kind).unwrap();

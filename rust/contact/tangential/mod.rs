@@ -30,7 +30,7 @@ mod transient;
 pub use krylov::ProductKind;
 pub(crate) use krylov::{steady_gmres, transient_cg, KrylovOutcome};
 pub use scheme::{Scheme, MAX_ORDER};
-pub use steady::solve_steady;
+pub use steady::solve_steady_pseudo_time;
 pub use transient::solve_transient;
 pub(crate) use transient::transient_core;
 pub use transient::History;
@@ -279,11 +279,41 @@ pub fn solve_transient_krylov(
         ProductKind::Tables => transient::carried_rhs(k, roll, &contact, used, a),
     };
     let zero = vec![0.0; n];
-    let start = init
-        .or(history.first().copied())
-        .unwrap_or((&zero, &zero));
+    let start = init.or(history.first().copied()).unwrap_or((&zero, &zero));
     let o = transient_cg(k, kind, &clist, &g, &bx, &by, start, tol, max_iter);
-    finish_krylov(k, o, &contact, &g, a[0], "tangential contact (conjugate gradients)", tol)
+    finish_krylov(
+        k,
+        o,
+        &contact,
+        &g,
+        a[0],
+        "tangential contact (conjugate gradients)",
+        tol,
+    )
+}
+
+/// Steady rolling, S = W + Σ_j a_j D^{(j)} p (the stationary limit of the transient steps):
+/// active-set Newton steps with GMRES on FFT products ([`solve_steady_krylov`]), and the
+/// pseudo-time solver ([`solve_steady_pseudo_time`]) only if those do not converge within
+/// `max_iter` products. The Newton–GMRES solve took 1/18 to 1/34 of the pseudo-time solver's
+/// time at a/5 … a/20 and the FFT products no more than the tables at any size from 179 nodes
+/// (docs/benchmarks.md, "CONTACT-class solvers"). The result meets the same steady natural
+/// residual; `iterations` counts the products (or, after a fallback, the sweeps).
+pub fn solve_steady(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    init: Option<(&[f64], &[f64])>,
+    scheme: Scheme,
+    tol: f64,
+    max_iter: usize,
+) -> Result<TangentialResult> {
+    match solve_steady_krylov(k, pz, roll, init, scheme, tol, max_iter, ProductKind::Fft) {
+        Err(KernelError::Convergence { .. }) => {
+            solve_steady_pseudo_time(k, pz, roll, init, scheme, tol, max_iter)
+        }
+        r => r,
+    }
 }
 
 /// Steady rolling like [`solve_steady`] (the same fixed point S = W + Σ_j a_j D^{(j)} p, the same
@@ -342,9 +372,27 @@ pub fn solve_steady_krylov(
         (&x[..], &y[..])
     });
     let o = steady_gmres(
-        k, kind, &clist, &g, &wx, &wy, &c, start, tol, max_iter, STEADY_RESTART,
+        k,
+        kind,
+        &clist,
+        &g,
+        &wx,
+        &wy,
+        &c,
+        start,
+        tol,
+        max_iter,
+        STEADY_RESTART,
     );
-    finish_krylov(k, o, &contact, &g, a[0], "steady rolling (Newton-GMRES)", tol)
+    finish_krylov(
+        k,
+        o,
+        &contact,
+        &g,
+        a[0],
+        "steady rolling (Newton-GMRES)",
+        tol,
+    )
 }
 
 /// A start for steady rolling from rest: the simplified theory (Kalker's FASTSIM) on the lattice
@@ -365,7 +413,9 @@ fn strip_guess(
     let (xmin, xmax) = clist
         .iter()
         .map(|&q| mesh.x[q])
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
     let half = 0.5 * (xmax - xmin + mesh.l);
     let flex = 8.0 * half / (3.0 * k.shear_modulus * 4.5);
     let (mut px, mut py) = (vec![0.0; n], vec![0.0; n]);
@@ -430,13 +480,12 @@ pub(crate) fn finish_krylov(
     solver: &str,
     tol: f64,
 ) -> Result<TangentialResult> {
-    let finite = o
-        .tx
-        .iter()
-        .chain(&o.ty)
-        .chain(&o.sx)
-        .chain(&o.sy)
-        .all(|v| v.is_finite());
+    let finite =
+        o.tx.iter()
+            .chain(&o.ty)
+            .chain(&o.sx)
+            .chain(&o.sy)
+            .all(|v| v.is_finite());
     if !o.converged || !finite {
         return Err(KernelError::Convergence {
             solver: solver.into(),
@@ -446,15 +495,7 @@ pub(crate) fn finish_krylov(
         });
     }
     let mut r = assemble(
-        k,
-        o.tx,
-        o.ty,
-        o.sx,
-        o.sy,
-        contact,
-        g,
-        o.products,
-        o.residual,
+        k, o.tx, o.ty, o.sx, o.sy, contact, g, o.products, o.residual,
     );
     scale_slip(&mut r, a0);
     Ok(r)

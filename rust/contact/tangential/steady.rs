@@ -24,7 +24,7 @@ use crate::linalg::Anderson;
 /// (Two direct alternatives were tried and diverge on this lattice: point Gauss–Seidel on
 /// S = W + (D − D′)p with D′ implicit, and one sweep per pseudo-step with D′ lagged: a node is
 /// coupled to its neighbours in the adjacent rows as strongly as to itself.)
-pub fn solve_steady(
+pub fn solve_steady_pseudo_time(
     k: &Kernel,
     pz: &[f64],
     roll: &Rolling,
@@ -221,7 +221,7 @@ mod tests {
         // j elements behind the field node's material point, i.e. offset (Δi + j, Δj); the
         // paper's S = W + (D − D′) p), and its natural residual with S′ = S/a₀: the reported
         // one, and ≤ tol; the slip reported is S itself.
-        use super::{project, solve_steady, Rolling};
+        use super::{project, solve_steady_pseudo_time as solve_steady, Rolling};
         use crate::{solve_normal, NormalLoad};
         let (k, h) = crate::contact::normal::tests::wheel_on_rail();
         let m = &k.mesh;
