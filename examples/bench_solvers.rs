@@ -25,6 +25,15 @@ use std::time::Instant;
 const A: f64 = 7.46e-3;
 const B: f64 = 5.31e-3;
 
+/// CPU time of this thread, ms (`/proc/thread-self/schedstat`: ns on the CPU): on a loaded
+/// machine the wall time counts the waits for a core too.
+fn cpu_ms() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-6)
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -129,14 +138,16 @@ fn main() {
                 continue;
             }
             let mut times = Vec::new();
+            let mut cpu = Vec::new();
             let mut res = None;
             for _ in 0..3 {
-                let t = Instant::now();
+                let (t, c) = (Instant::now(), cpu_ms());
                 let r = match kind {
                     Some(kd) => solve_steady_krylov(&k, &pz, &roll, None, scheme, tol, 5000, kd),
                     None => solve_steady_pseudo_time(&k, &pz, &roll, None, scheme, tol, 100000),
                 };
                 times.push(t.elapsed().as_secs_f64() * 1e3);
+                cpu.push(cpu_ms() - c);
                 res = Some(r);
                 if times[0] > 2000.0 {
                     break;
@@ -147,8 +158,10 @@ fn main() {
                     let d = fx_ref.get_or_insert((r.tx.clone(), r.ty.clone()));
                     let gmax = 0.35 * nr.max_pressure;
                     println!(
-                        "  {name:14} {:9.3} ms  it {:5}  F_x {:9.1} N  res {:.1e}  |dt|/g {:.1e}",
+                        "  {name:14} {:9.3} ms (CPU {:9.3})  it {:5}  F_x {:9.1} N  res {:.1e}  \
+                         |dt|/g {:.1e}",
                         median(&mut times),
+                        median(&mut cpu),
                         r.iterations,
                         r.force_x,
                         r.residual,
@@ -248,14 +261,15 @@ fn main() {
                     None => Stepper::with_scheme(&k, scheme),
                 };
                 let t = Instant::now();
-                let (mut tw, mut out) = (Vec::new(), Vec::new());
+                let (mut tw, mut out, mut tc) = (Vec::new(), Vec::new(), Vec::new());
                 let mut passes = Vec::new();
                 for h in &hs {
-                    let (p0, t0) = (st.stats.tangential_passes, Instant::now());
+                    let (p0, t0, c0) = (st.stats.tangential_passes, Instant::now(), cpu_ms());
                     let (_, tr) = st
                         .step(&k, h, NormalLoad::Force(100e3), &roll, tol, 5000, false)
                         .unwrap();
                     tw.push(t0.elapsed().as_secs_f64() * 1e3);
+                    tc.push(cpu_ms() - c0);
                     passes.push(st.stats.tangential_passes - p0);
                     out.push((tr.tx, tr.ty));
                     if t.elapsed().as_secs_f64() > 120.0 {
@@ -271,13 +285,16 @@ fn main() {
                         / (0.35 * nr.max_pressure)
                 });
                 let mut warm = tw[done / 2..].to_vec();
+                let mut warm_cpu = tc[done / 2..].to_vec();
                 let wp = passes[done / 2..].iter().sum::<usize>() as f64 / (done - done / 2) as f64;
                 println!(
-                    "  {name:10} [{rep}] start-up {done} steps: mean {:8.3} ms/step, second half \
-                     median {:8.3} ms ({:.1} passes/products), {:.1} per step overall, \
-                     mode {:?}, max |dt|/g vs first {diff:.1e}",
+                    "  {name:10} [{rep}] start-up {done} steps: mean {:8.3} ms/step (CPU {:8.3}), \
+                     second half median {:8.3} ms (CPU {:8.3}; {:.1} passes/products), {:.1} per \
+                     step overall, mode {:?}, max |dt|/g vs first {diff:.1e}",
                     tw.iter().sum::<f64>() / done as f64,
+                    tc.iter().sum::<f64>() / done as f64,
                     median(&mut warm),
+                    median(&mut warm_cpu),
                     wp,
                     st.stats.tangential_passes as f64 / done as f64,
                     st.mode()

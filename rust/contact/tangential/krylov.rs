@@ -355,7 +355,7 @@ pub(crate) fn transient_cg(
                 vq += vx[q] * hx + vy[q] * hy;
                 rv += rx[q] * vx[q] + ry[q] * vy[q];
             }
-            if !(vq > 0.0) || rz == 0.0 {
+            if vq.is_nan() || vq <= 0.0 || rz == 0.0 {
                 restart = true;
                 break;
             }

@@ -191,48 +191,6 @@ pub(crate) fn assemble(
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::assemble;
-    use crate::contact::influence::Block;
-    use crate::contact::Kernel;
-
-    #[test]
-    fn stick_and_slip_are_told_by_the_trial_traction() {
-        // Four contact nodes with g = 1 (traction bound), d the self-coefficient:
-        //   0: |p| = g (1 − 1e-4), S = 3 d g antiparallel to p: slips (within tol 1e-4 of its
-        //      bound; by |p| < g alone it would be called stick and lose its slip);
-        //   1: |p| = g/2, S = 1e-12 d g: sticks, its S reported as zero;
-        //   2: |p| = g, S = 0.5 d g antiparallel: slips;
-        //   3: |p| = g, S = 0 (a stick traction put on its bound): sticks.
-        let k = Kernel::new(2e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
-        let n = k.mesh.n();
-        let d = k.tables.get(Block::B11, 0, 0);
-        let (c, sn) = (0.6f64, 0.8f64); // a direction
-        let mut tx = vec![0.0; n];
-        let mut ty = vec![0.0; n];
-        let mut sx = vec![0.0; n];
-        let mut sy = vec![0.0; n];
-        let mut contact = vec![false; n];
-        let mut g = vec![0.0; n];
-        let nodes = [(1.0 - 1e-4, -3.0), (0.5, 1e-12), (1.0, -0.5), (1.0, 0.0)];
-        for (q, &(m, s)) in nodes.iter().enumerate() {
-            (tx[q], ty[q]) = (m * c, m * sn);
-            (sx[q], sy[q]) = (s * d * c, s * d * sn);
-            contact[q] = true;
-            g[q] = 1.0;
-        }
-        let r = assemble(&k, tx, ty, sx, sy, &contact, &g, 1, 1e-4);
-        assert_eq!(&r.stick[..4], &[false, true, false, true]);
-        assert!(
-            (r.sx[0] + 3.0 * d * c).abs() < 1e-12 * d,
-            "slip kept at node 0"
-        );
-        assert_eq!((r.sx[1], r.sy[1], r.sx[3], r.sy[3]), (0.0, 0.0, 0.0, 0.0));
-        assert_eq!(r.stick_fraction, 0.5);
-    }
-}
-
 /// One transient step like [`solve_transient`], solved by TangCG-type conjugate gradients on
 /// FFT or table products (`krylov.rs`) instead of Gauss–Seidel: the same problem, the same
 /// natural residual. `max_iter` bounds the products.
@@ -499,4 +457,46 @@ pub(crate) fn finish_krylov(
     );
     scale_slip(&mut r, a0);
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::assemble;
+    use crate::contact::influence::Block;
+    use crate::contact::Kernel;
+
+    #[test]
+    fn stick_and_slip_are_told_by_the_trial_traction() {
+        // Four contact nodes with g = 1 (traction bound), d the self-coefficient:
+        //   0: |p| = g (1 − 1e-4), S = 3 d g antiparallel to p: slips (within tol 1e-4 of its
+        //      bound; by |p| < g alone it would be called stick and lose its slip);
+        //   1: |p| = g/2, S = 1e-12 d g: sticks, its S reported as zero;
+        //   2: |p| = g, S = 0.5 d g antiparallel: slips;
+        //   3: |p| = g, S = 0 (a stick traction put on its bound): sticks.
+        let k = Kernel::new(2e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let n = k.mesh.n();
+        let d = k.tables.get(Block::B11, 0, 0);
+        let (c, sn) = (0.6f64, 0.8f64); // a direction
+        let mut tx = vec![0.0; n];
+        let mut ty = vec![0.0; n];
+        let mut sx = vec![0.0; n];
+        let mut sy = vec![0.0; n];
+        let mut contact = vec![false; n];
+        let mut g = vec![0.0; n];
+        let nodes = [(1.0 - 1e-4, -3.0), (0.5, 1e-12), (1.0, -0.5), (1.0, 0.0)];
+        for (q, &(m, s)) in nodes.iter().enumerate() {
+            (tx[q], ty[q]) = (m * c, m * sn);
+            (sx[q], sy[q]) = (s * d * c, s * d * sn);
+            contact[q] = true;
+            g[q] = 1.0;
+        }
+        let r = assemble(&k, tx, ty, sx, sy, &contact, &g, 1, 1e-4);
+        assert_eq!(&r.stick[..4], &[false, true, false, true]);
+        assert!(
+            (r.sx[0] + 3.0 * d * c).abs() < 1e-12 * d,
+            "slip kept at node 0"
+        );
+        assert_eq!((r.sx[1], r.sy[1], r.sx[3], r.sy[3]), (0.0, 0.0, 0.0, 0.0));
+        assert_eq!(r.stick_fraction, 0.5);
+    }
 }
