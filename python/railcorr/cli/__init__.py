@@ -23,7 +23,10 @@ _COMMAND_MODULES = (
     "railcorr.cli.surface",
     "railcorr.cli.passage",
     "railcorr.cli.growth",
+    "railcorr.cli.sweep",
+    "railcorr.cli.screen",
     "railcorr.cli.report",
+    "railcorr.cli.study",
     "railcorr.cli.demo",
 )
 
