@@ -22,12 +22,15 @@
 //!
 //! * [`transient`]: one step, from the tractions of the previous step;
 //! * [`steady`]: steady rolling, the stationary limit of those steps.
+mod krylov;
 mod scheme;
 mod steady;
 mod transient;
 
+pub use krylov::ProductKind;
+pub(crate) use krylov::{steady_gmres, transient_cg, KrylovOutcome};
 pub use scheme::{Scheme, MAX_ORDER};
-pub use steady::solve_steady;
+pub use steady::solve_steady_pseudo_time;
 pub use transient::solve_transient;
 pub(crate) use transient::transient_core;
 pub use transient::History;
@@ -186,6 +189,274 @@ pub(crate) fn assemble(
         iterations,
         residual,
     }
+}
+
+/// One transient step like [`solve_transient`], solved by TangCG-type conjugate gradients on
+/// FFT or table products (`krylov.rs`) instead of Gauss–Seidel: the same problem, the same
+/// natural residual. `max_iter` bounds the products.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_transient_krylov(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    history: &History<'_>,
+    init: Option<(&[f64], &[f64])>,
+    scheme: Scheme,
+    tol: f64,
+    max_iter: usize,
+    kind: ProductKind,
+) -> Result<TangentialResult> {
+    validate(k, pz, roll, tol, max_iter)?;
+    let n = k.mesh.n();
+    check_history(n, history)?;
+    if let Some((x, y)) = init {
+        check_array("initial_tx", x, n)?;
+        check_array("initial_ty", y, n)?;
+    }
+    let contact: Vec<bool> = pz.iter().map(|&v| v > 0.0).collect();
+    let g: Vec<f64> = pz.iter().map(|&v| roll.friction * v).collect();
+    let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+    if clist.is_empty() {
+        let z = vec![0.0; n];
+        return Ok(assemble(
+            k,
+            z.clone(),
+            z.clone(),
+            z.clone(),
+            z,
+            &contact,
+            &g,
+            0,
+            0.0,
+        ));
+    }
+    let a = scheme.coefficients(history.len());
+    let used = &history[..(a.len() - 1).min(history.len())];
+    let (bx, by) = match kind {
+        ProductKind::Fft => krylov::carried_rhs_fft(k, roll, &contact, used, a),
+        ProductKind::Tables => transient::carried_rhs(k, roll, &contact, used, a),
+    };
+    let zero = vec![0.0; n];
+    let start = init.or(history.first().copied()).unwrap_or((&zero, &zero));
+    let o = transient_cg(k, kind, &clist, &g, &bx, &by, start, tol, max_iter);
+    finish_krylov(
+        k,
+        o,
+        &contact,
+        &g,
+        a[0],
+        "tangential contact (conjugate gradients)",
+        tol,
+    )
+}
+
+/// Steady rolling, S = W + Σ_j a_j D^{(j)} p (the stationary limit of the transient steps):
+/// active-set Newton steps with GMRES on FFT products ([`solve_steady_krylov`]), and the
+/// pseudo-time solver ([`solve_steady_pseudo_time`]) only if those do not converge within
+/// `max_iter` products. The Newton–GMRES solve took 1/18 to 1/34 of the pseudo-time solver's
+/// time at a/5 … a/20 and the FFT products no more than the tables at any size from 179 nodes
+/// (docs/benchmarks.md, "CONTACT-class solvers"). The result meets the same steady natural
+/// residual; `iterations` counts the products (or, after a fallback, the sweeps).
+pub fn solve_steady(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    init: Option<(&[f64], &[f64])>,
+    scheme: Scheme,
+    tol: f64,
+    max_iter: usize,
+) -> Result<TangentialResult> {
+    match solve_steady_krylov(k, pz, roll, init, scheme, tol, max_iter, ProductKind::Fft) {
+        Err(KernelError::Convergence { .. }) => {
+            solve_steady_pseudo_time(k, pz, roll, init, scheme, tol, max_iter)
+        }
+        r => r,
+    }
+}
+
+/// Steady rolling like [`solve_steady`] (the same fixed point S = W + Σ_j a_j D^{(j)} p, the same
+/// steady natural residual), solved by active-set Newton steps with GMRES on FFT or table
+/// products (`krylov.rs`). `max_iter` bounds the products.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_steady_krylov(
+    k: &Kernel,
+    pz: &[f64],
+    roll: &Rolling,
+    init: Option<(&[f64], &[f64])>,
+    scheme: Scheme,
+    tol: f64,
+    max_iter: usize,
+    kind: ProductKind,
+) -> Result<TangentialResult> {
+    validate(k, pz, roll, tol, max_iter)?;
+    let mesh = &k.mesh;
+    let n = mesh.n();
+    if let Some((x, y)) = init {
+        check_array("initial_tx", x, n)?;
+        check_array("initial_ty", y, n)?;
+    }
+    let contact: Vec<bool> = pz.iter().map(|&v| v > 0.0).collect();
+    let g: Vec<f64> = pz.iter().map(|&v| roll.friction * v).collect();
+    let clist: Vec<usize> = (0..n).filter(|&q| contact[q]).collect();
+    let a = scheme.coefficients(scheme.order());
+    if clist.is_empty() {
+        let z = vec![0.0; n];
+        return Ok(assemble(
+            k,
+            z.clone(),
+            z.clone(),
+            z.clone(),
+            z,
+            &contact,
+            &g,
+            0,
+            0.0,
+        ));
+    }
+    let l = mesh.l;
+    let (mut wx, mut wy) = (vec![0.0; n], vec![0.0; n]);
+    for &q in &clist {
+        wx[q] = l * (roll.creep_x - mesh.y[q] * roll.spin) / a[0];
+        wy[q] = l * (roll.creep_y + mesh.x[q] * roll.spin) / a[0];
+    }
+    let c: Vec<f64> = a.iter().map(|v| v / a[0]).collect();
+    let guess = if init.is_none() {
+        Some(strip_guess(k, &clist, &g, &wx, &wy, &c))
+    } else {
+        None
+    };
+    let start = init.unwrap_or_else(|| {
+        let (x, y) = guess.as_ref().expect("the guess");
+        (&x[..], &y[..])
+    });
+    let o = steady_gmres(
+        k,
+        kind,
+        &clist,
+        &g,
+        &wx,
+        &wy,
+        &c,
+        start,
+        tol,
+        max_iter,
+        STEADY_RESTART,
+    );
+    finish_krylov(
+        k,
+        o,
+        &contact,
+        &g,
+        a[0],
+        "steady rolling (Newton-GMRES)",
+        tol,
+    )
+}
+
+/// A start for steady rolling from rest: the simplified theory (Kalker's FASTSIM) on the lattice
+/// rows, S′ = W′ + L Σ_j c_j p(x + j l) with the local flexibility L = 8a/(3 G C₁₁) (a the
+/// half-length of the patch in x, C₁₁ ≈ 4.5): each row marched from the leading edge, the stick
+/// traction p = −W′/L − Σ_{j≥1} c_j p(x + j l), projected onto the disc. It places the stick and
+/// slip zones about where they are, which saves the Newton iteration most of its set changes.
+fn strip_guess(
+    k: &Kernel,
+    clist: &[usize],
+    g: &[f64],
+    wx: &[f64],
+    wy: &[f64],
+    c: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let mesh = &k.mesh;
+    let n = mesh.n();
+    let (xmin, xmax) = clist
+        .iter()
+        .map(|&q| mesh.x[q])
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    let half = 0.5 * (xmax - xmin + mesh.l);
+    let flex = 8.0 * half / (3.0 * k.shear_modulus * 4.5);
+    let (mut px, mut py) = (vec![0.0; n], vec![0.0; n]);
+    let mut in_c = vec![false; n];
+    for &q in clist {
+        in_c[q] = true;
+    }
+    for row in &mesh.rows {
+        for m in (0..row.n).rev() {
+            let q = row.start + m;
+            if !in_c[q] {
+                continue;
+            }
+            let (mut vx, mut vy) = (-wx[q] / flex, -wy[q] / flex);
+            for (s, &cs) in c.iter().enumerate().skip(1) {
+                if m + s < row.n {
+                    vx -= cs * px[q + s];
+                    vy -= cs * py[q + s];
+                }
+            }
+            (px[q], py[q]) = project(vx, vy, g[q]);
+        }
+    }
+    (px, py)
+}
+
+/// Krylov dimension of the steady solver's GMRES between two checks of the sets.
+const STEADY_RESTART: usize = 30;
+
+fn check_history(n: usize, history: &History<'_>) -> Result<()> {
+    if history.len() > MAX_ORDER {
+        return Err(KernelError::config(
+            "older_tx",
+            format!(
+                "at most {} older steps (BDF3 reads the last {MAX_ORDER}), got {}",
+                MAX_ORDER - 1,
+                history.len() - 1
+            ),
+        ));
+    }
+    for (j, &(x, y)) in history.iter().enumerate() {
+        let (nx, ny) = if j == 0 {
+            ("previous_tx".to_string(), "previous_ty".to_string())
+        } else {
+            (
+                format!("older_tx[{}]", j - 1),
+                format!("older_ty[{}]", j - 1),
+            )
+        };
+        check_array(&nx, x, n)?;
+        check_array(&ny, y, n)?;
+    }
+    Ok(())
+}
+
+pub(crate) fn finish_krylov(
+    k: &Kernel,
+    o: KrylovOutcome,
+    contact: &[bool],
+    g: &[f64],
+    a0: f64,
+    solver: &str,
+    tol: f64,
+) -> Result<TangentialResult> {
+    let finite =
+        o.tx.iter()
+            .chain(&o.ty)
+            .chain(&o.sx)
+            .chain(&o.sy)
+            .all(|v| v.is_finite());
+    if !o.converged || !finite {
+        return Err(KernelError::Convergence {
+            solver: solver.into(),
+            iterations: o.products,
+            residual: if finite { o.residual } else { f64::NAN },
+            tolerance: tol,
+        });
+    }
+    let mut r = assemble(
+        k, o.tx, o.ty, o.sx, o.sy, contact, g, o.products, o.residual,
+    );
+    scale_slip(&mut r, a0);
+    Ok(r)
 }
 
 #[cfg(test)]
