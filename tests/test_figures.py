@@ -450,6 +450,9 @@ def test_study_figures_pass_the_layout_check() -> None:
     g = 1e-6 * np.vstack([np.sin(v / 7.0), np.cos(v / 5.0)])
     p = np.vstack([150.0 * np.sin(v / 9.0), 90.0 * np.cos(v / 4.0)])
     _ok(plot_scan(v, g, p, crossing_kmh=142.0, title="B-F: speed scan"))
+    w = np.arange(125.0, 161.0, 1.0)
+    witness = (w, 1e-6 * np.vstack([np.sin(w / 7.0), np.cos(w / 5.0)]), np.vstack([w, -w]))
+    _ok(plot_scan(v, g, p, crossing_kmh=142.0, witness=witness, title="B-F: with the screen"))
     variants = ["paper case", "hertz-fastsim", "rigid wheelset", "scheme paper"]
     variants += [f"track.rail_damping_ratio = {x}" for x in (0, 0.02)]
     bars = {n: (float(rng.normal(0, 1e-6)), float(rng.normal(0, 1e-6))) for n in variants}

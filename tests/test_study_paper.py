@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from railcorr.case import Case
@@ -22,6 +23,7 @@ from railcorr.study.paper import (
     paper_case,
     plan_runs,
     run_mechanism,
+    run_screen,
     run_study,
 )
 
@@ -209,3 +211,32 @@ def test_the_command_collects_and_refuses_by_flag(tmp_path: Path, capsys: Any) -
     assert not (out / "points").exists() or not any((out / "points").iterdir())
     assert main(["study", "paper", "--out", str(out), "--only", "speeds"]) == 2
     assert "--only" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_screen_witness_at_the_corrugation_band(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The linear screen through each crossing's scan range, read at the corrugation's band:
+    the numbers are the SCREEN file's own, and a resumed study reads the file back."""
+    from railcorr.screening.results import ScreenResult
+
+    monkeypatch.setattr(paper, "paper_case", _miniature)
+    monkeypatch.setattr(paper, "SCAN_RANGES_KMH", {"B-F": (140.0, 144.0), "B-B": (196.0, 200.0)})
+    out = run_screen(tmp_path, step_kmh=2.0)
+    assert set(out) == {"B-F", "B-B"}
+    for sim, sc in out.items():
+        assert sc["speed_kmh"] == [140.0, 142.0, 144.0] if sim == "B-F" else [196.0, 198.0, 200.0]
+        res = ScreenResult.load(sc["screen_file"])
+        i = int(np.argmin(np.abs(res.band_centre_m - sc["band_centre_wavelength_m"])))
+        lam = _miniature(sim).irregularity.wavelength_m
+        assert abs(np.log(res.band_centre_m[i] / lam)) < np.log(2.0) / 48 + 1e-9
+        for rr in sc["rails"]:
+            assert rr["growth_rate"] == res.growth_rate[:, rr["rail"], i].tolist()
+            grows = [v for v, g in zip(sc["speed_kmh"], rr["growth_rate"], strict=True) if g > 0]
+            assert bool(grows) == bool(rr["growth_speed_bands_kmh"])
+    again = run_screen(tmp_path, step_kmh=2.0, resume=True)  # read back from the files
+    for sim, sc in out.items():
+        for a, b in zip(sc["rails"], again[sim]["rails"], strict=True):
+            np.testing.assert_allclose(a["growth_rate"], b["growth_rate"], rtol=1e-6)
+            np.testing.assert_allclose(a["wear_phase_deg"], b["wear_phase_deg"], atol=1e-4)

@@ -99,10 +99,12 @@ def plot_scan(
     phase_deg: np.ndarray,
     *,
     crossing_kmh: float | None = None,
+    witness: tuple[Sequence[float], np.ndarray, np.ndarray] | None = None,
     title: str = "",
     ax: Any = None,
 ) -> Any:
-    """γ and wear phase against speed, both rails (arrays (rail, speed))."""
+    """γ and wear phase against speed, both rails (arrays (rail, speed)); ``witness``:
+    (speeds, γ, phase) of the linear screen, drawn as thin lines beside the points."""
     if ax is None:
         fig, grid = figure(2, 1, figsize=(7.0, 6.0), sharex=True)
         axs = list(grid.ravel())
@@ -116,8 +118,15 @@ def plot_scan(
         c, ls, mk = styles[r]
         axs[0].plot(v, growth[r], color=c, ls=ls, marker=mk, ms=3, label=RAIL_NAMES[r])
         axs[1].plot(v, phase_deg[r], color=c, ls=ls, marker=mk, ms=3, label=RAIL_NAMES[r])
+    if witness is not None:
+        wv, wg, wp = witness
+        for r in (0, 1):
+            c = styles[r][0]
+            axs[0].plot(wv, wg[r], color=c, lw=0.9, alpha=0.6, label=f"{RAIL_NAMES[r]}, screen")
+            axs[1].plot(wv, wp[r], color=c, lw=0.9, alpha=0.6)
     axs[0].axhline(0.0, color="0.5", lw=0.8)
-    scaled_axis(axs[0], "y", quantity="γ", unit="per passage", values=growth)
+    values = [growth] if witness is None else [growth, witness[1]]
+    scaled_axis(axs[0], "y", quantity="γ", unit="per passage", values=values)
     axs[1].set_ylabel("wear phase [°]")
     axs[1].set_yticks([-180, -90, 0, 90, 180])
     for y in (-90, 90):
@@ -273,7 +282,19 @@ def write_study_figures(result: Any, out_dir: Any) -> list[Any]:
             g = np.array([[r["corrugation"][k]["growth_rate"] for r in scan] for k in (0, 1)])
             p = np.array([[r["corrugation"][k]["wear_phase_deg"] for r in scan] for k in (0, 1)])
             crossing = float(base[0]["speed_kmh"]) if base else None
-            fig = plot_scan(v, g, p, crossing_kmh=crossing, title=f"{sim}: speed scan")
+            w = result.screen.get(sim)
+            witness = (
+                None
+                if w is None
+                else (
+                    w["speed_kmh"],
+                    np.array([rr["growth_rate"] for rr in w["rails"]]),
+                    np.array([rr["wear_phase_deg"] for rr in w["rails"]]),
+                )
+            )
+            fig = plot_scan(
+                v, g, p, crossing_kmh=crossing, witness=witness, title=f"{sim}: speed scan"
+            )
             save(fig, f"{tags[sim]}_scan.png")
     for sim in ("ISO-142", "ISO-198"):
         from railcorr.growth import GrowthResult

@@ -73,7 +73,15 @@ SENSITIVITIES: tuple[tuple[str, tuple[Any, ...]], ...] = (
     ("run.passages", (1, 4)),
 )
 
-GROUPS = ("simulations", "contrasts", "sensitivities", "scans", "ensembles", "mechanism")
+GROUPS = (
+    "simulations",
+    "contrasts",
+    "sensitivities",
+    "scans",
+    "ensembles",
+    "mechanism",
+    "screen",
+)
 #: The mechanism's passages (railcorr.study.mechanism): each crossing under both contact models.
 MECHANISM_MODELS = ("kalker", "hertz-fastsim")
 
@@ -301,6 +309,7 @@ class StudyResult:
     findings: tuple[Finding, ...]
     notes: tuple[str, ...] = ()
     mechanism: Mapping[str, Any] = field(default_factory=dict)
+    screen: Mapping[str, Any] = field(default_factory=dict)
 
     def rows_of(self, group: str, simulation: str | None = None) -> list[dict[str, Any]]:
         return [
@@ -318,6 +327,7 @@ class StudyResult:
             "runs": list(self.rows),
             "scans": scan_summary(self.rows),
             "mechanism": dict(self.mechanism),
+            "screen": dict(self.screen),
             "notes": list(self.notes),
         }
 
@@ -378,6 +388,20 @@ class StudyResult:
                     f"({rr['growth_width_kmh']:.1f} km/h wide)"
                     if bands
                     else f"- rail {rr['rail']}: decays at every scanned speed"
+                )
+        for sim, sc in self.screen.items():
+            lines += [
+                "",
+                f"## The linear screen through {sim} "
+                f"(band {sc['band_centre_wavelength_m'] * 1e3:.1f} mm)",
+                "",
+            ]
+            for rr in sc["rails"]:
+                bands = ", ".join(f"{a:.1f}–{b:.1f}" for a, b in rr["growth_speed_bands_kmh"])
+                lines.append(
+                    f"- rail {rr['rail']}: grows in {bands} km/h"
+                    if bands
+                    else f"- rail {rr['rail']}: decays at every screened speed"
                 )
         if self.mechanism:
             lines += [
@@ -570,6 +594,54 @@ def run_mechanism(
     return out
 
 
+def run_screen(
+    out_dir: str | Path, *, step_kmh: float = 1.0, resume: bool = False
+) -> dict[str, Any]:
+    """The linear screening model (:mod:`railcorr.screening`) through each crossing's scan
+    range: the second witness beside the time-domain scans. Per crossing, ``<sim>.nc`` (the
+    SCREEN file) and, at the band of the corrugation, γ and wear phase per rail and speed with
+    the speed bands where the rail grows."""
+    from railcorr.screening import screen
+    from railcorr.screening.results import ScreenResult
+
+    d = Path(out_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    out: dict[str, Any] = {}
+    for sim in CROSSINGS:
+        case = paper_case(sim)
+        path = d / f"{sim.lower()}.nc"
+        lo, hi = SCAN_RANGES_KMH[sim]
+        speeds = np.round(np.arange(lo, hi + 0.5 * step_kmh, step_kmh), 6)
+        if resume and path.exists():
+            res = ScreenResult.load(path)
+        else:
+            res = screen(case, speeds)
+            res.save(path)
+        lam = case.track.length_m / max(
+            1, round(case.track.length_m / case.irregularity.wavelength_m)
+        )
+        i = int(np.argmin(np.abs(np.log(res.band_centre_m / lam))))
+        v = [float(x) for x in res.speed_kmh]
+        rails = []
+        for k in (0, 1):
+            g = [float(x) for x in res.growth_rate[:, k, i]]
+            rails.append(
+                {
+                    "rail": k,
+                    "growth_rate": g,
+                    "wear_phase_deg": [float(x) for x in res.wear_phase_deg[:, k, i]],
+                    "growth_speed_bands_kmh": [list(b) for b in growth_speed_bands(v, g)],
+                }
+            )
+        out[sim] = {
+            "band_centre_wavelength_m": float(res.band_centre_m[i]),
+            "speed_kmh": v,
+            "rails": rails,
+            "screen_file": str(path),
+        }
+    return out
+
+
 def run_study(
     out_dir: str | Path,
     executor: Any = None,
@@ -628,7 +700,12 @@ def run_study(
         "the quasi-steady contrast (a steady solve per step) is not run: the contact has no "
         "steady-per-step mode yet; railcorr.study.mechanism's quasi-steady split stands in"
     )
-    result = StudyResult(plan, rows, tuple(findings), tuple(notes), mechanism)
+    witness = (
+        run_screen(d / "screen", step_kmh=plan.scan_step_kmh, resume=resume or collect)
+        if "screen" in plan.groups and not (collect and not (d / "screen").exists())
+        else {}
+    )
+    result = StudyResult(plan, rows, tuple(findings), tuple(notes), mechanism, witness)
     result.save(d)
     if figures:
         from railcorr.study.figures import write_study_figures
@@ -653,6 +730,7 @@ __all__ = [
     "paper_case",
     "plan_runs",
     "run_mechanism",
+    "run_screen",
     "run_study",
     "scan_summary",
 ]
