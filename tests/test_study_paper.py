@@ -122,10 +122,31 @@ def _miniature(simulation: str) -> Case:
 def test_the_study_runs_judges_and_writes_its_summary(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """A shortened study end to end through ``railcorr study paper`` (the paper's cases on a
+    3 m track, seconds a run): every summary field and figure written, and a resume redoes
+    nothing."""
+    from railcorr.cli import main
+
     monkeypatch.setattr(paper, "paper_case", _miniature)
     plan = StudyPlan(groups=("simulations",), seeds=1)
-    res = run_study(tmp_path, None, plan=plan)
+    args = ["study", "paper", "--out", str(tmp_path), "--only", "simulations", "--seeds", "1"]
+    assert main([*args, "--workers", "1", "--no-progress"]) == 0
     doc = json.loads((tmp_path / "summary.json").read_text())
+    assert set(doc) == {
+        "railcorr_version",
+        "plan",
+        "findings",
+        "runs",
+        "scans",
+        "mechanism",
+        "screen",
+        "notes",
+    }
+    res = run_study(tmp_path, None, plan=plan, resume=True, figures=False)
+    figs = tmp_path / "figures"
+    for tag in ("bf", "bb", "iso142", "iso198"):
+        pngs = sorted(p.name for p in (figs / f"report-{tag}").glob("*.png"))
+        assert pngs and all((figs / f"report-{tag}" / n).with_suffix(".svg").exists() for n in pngs)
     assert [f["finding"] for f in doc["findings"]] == [1, 2, 3, 4, 5, 6]
     assert {f["verdict"] for f in doc["findings"]} <= {"reproduced", "differs"}
     rows = {r["name"]: r for r in doc["runs"]}
@@ -240,3 +261,19 @@ def test_the_screen_witness_at_the_corrugation_band(
         for a, b in zip(sc["rails"], again[sim]["rails"], strict=True):
             np.testing.assert_allclose(a["growth_rate"], b["growth_rate"], rtol=1e-6)
             np.testing.assert_allclose(a["wear_phase_deg"], b["wear_phase_deg"], atol=1e-4)
+
+
+@pytest.mark.slow
+def test_the_bf_case_in_full_gives_the_signs_docs_paper_reports(tmp_path: Path) -> None:
+    """The paper's B-F case as shipped (36 m, flexible, Kalker, 2 passages × 100): both rails'
+    110 mm corrugation decays at 142 km/h (docs/paper.md, finding 1), the low rail's wear out
+    of phase (+69° there), the high rail's towards the crests (−56°)."""
+    from railcorr.growth import run_growth
+
+    res = run_growth(paper_case("B-F"), tmp_path / "bf.nc")
+    corr = res.corrugation()
+    assert corr is not None
+    low, high = corr
+    assert low["growth_rate"] < 0 and high["growth_rate"] < 0
+    assert 45.0 < low["wear_phase_deg"] < 90.0
+    assert -90.0 < high["wear_phase_deg"] < -45.0

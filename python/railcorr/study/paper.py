@@ -158,6 +158,11 @@ def _replaced(case: Case, values: Mapping[str, Any]) -> Case:
     return grid.case_at(case, (0,) * len(grid.dims))
 
 
+def _companions(key: str, value: Any) -> dict[str, Any]:
+    """Keys that must move with ``key``: Kalker's time step is one element side."""
+    return {"run.step_m": value} if key == "contact.element_size_m" else {}
+
+
 def _slug(x: Any) -> str:
     if isinstance(x, bool):
         return str(x).lower()
@@ -191,7 +196,7 @@ def plan_runs(plan: StudyPlan) -> list[StudyRun]:
                         "sensitivities",
                         s,
                         f"{key} = {_slug(v)}",
-                        {key: v},
+                        {key: v, **_companions(key, v)},
                     )
     if "scans" in plan.groups:
         for s in CROSSINGS:
@@ -563,11 +568,12 @@ def judge(rows: Sequence[dict[str, Any]]) -> tuple[list[Finding], list[str]]:
 
 
 def run_mechanism(
-    out_dir: str | Path, *, resume: bool = False, figures: bool = True
+    out_dir: str | Path, *, resume: bool = False, figures: bool = True, collect: bool = False
 ) -> dict[str, Any]:
     """The wear mechanism of each crossing under each contact model (one passage each, in this
     process: the pressure centroid comes from the Python loop), as ``<name>.json`` (and
-    ``<name>.png``) in ``out_dir``; with ``resume`` a finished one is read back."""
+    ``<name>.png``) in ``out_dir``; with ``resume`` a finished one is read back, with
+    ``collect`` only the finished ones are (nothing runs)."""
     from railcorr.study.mechanism import wear_mechanism
 
     d = Path(out_dir)
@@ -577,8 +583,10 @@ def run_mechanism(
         for model in MECHANISM_MODELS:
             name = f"{sim}, {model}"
             path = d / f"{sim.lower()}-{model}.json"
-            if resume and path.exists():
+            if (resume or collect) and path.exists():
                 out[name] = json.loads(path.read_text())
+                continue
+            if collect:
                 continue
             m = wear_mechanism(_replaced(paper_case(sim), {"contact.model": model}))
             m.save(path)
@@ -687,7 +695,7 @@ def run_study(
     findings, judged_notes = judge(rows)
     notes += judged_notes
     mechanism = (
-        run_mechanism(d / "mechanism", resume=resume, figures=figures)
+        run_mechanism(d / "mechanism", resume=resume, figures=figures, collect=collect)
         if "mechanism" in plan.groups
         else {}
     )
