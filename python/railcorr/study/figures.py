@@ -125,7 +125,7 @@ def plot_scan(
             axs[0].plot(wv, wg[r], color=c, lw=0.9, alpha=0.6, label=f"{RAIL_NAMES[r]}, screen")
             axs[1].plot(wv, wp[r], color=c, lw=0.9, alpha=0.6)
     axs[0].axhline(0.0, color="0.5", lw=0.8)
-    values = [growth] if witness is None else [growth, witness[1]]
+    values = np.ravel(growth) if witness is None else np.r_[np.ravel(growth), np.ravel(witness[1])]
     scaled_axis(axs[0], "y", quantity="γ", unit="per passage", values=values)
     axs[1].set_ylabel("wear phase [°]")
     axs[1].set_yticks([-180, -90, 0, 90, 180])
