@@ -467,3 +467,101 @@ def test_study_figures_pass_the_layout_check() -> None:
         Case.from_dict({}), (_rail_mechanism(0, rng), _rail_mechanism(1, rng)), (0.01, 0.02)
     )
     _ok(plot_mechanism(m))
+
+
+def _screen_result() -> Any:
+    """A small ScreenResult from made-up smooth arrays (no simulation): 5 speeds, the growth
+    bands of a 36 m lap, resonant-looking transfer functions, the parts of W summing to W."""
+    from railcorr.growth import growth_bands
+    from railcorr.screening.model import WEAR_TERMS
+    from railcorr.screening.results import COMPLEX, ScreenResult
+
+    case = Case.from_dict({})
+    grid = growth_bands(36.0, 1e-3)
+    edges = np.asarray(grid.edges_m, dtype=float)
+    lam = np.sqrt(edges[:-1] * edges[1:])
+    v = np.linspace(100.0, 180.0, 5)
+    f = (v[:, None, None] / 3.6) / lam[None, None, :]  # (speed, 1, band)
+    rail = np.array([0.0, 1.0])[None, :, None]
+    # a damped resonance near 400 Hz (rail 1 a little higher), and its phase swing
+    f0 = 400.0 * (1.0 + 0.1 * rail)
+    h = 1.0 / (1.0 - (f / f0) ** 2 + 0.2j * f / f0)
+    cplx = {}
+    for i, key in enumerate(COMPLEX):
+        cplx[key] = (10.0 ** (i - 4)) * h * np.exp(1j * 0.3 * i)
+    terms = np.stack(
+        [0.3 * (j + 1) * 1e-6 * h * np.exp(1j * (0.9 * j + 0.4)) for j in range(len(WEAR_TERMS))],
+        axis=-1,
+    )
+    cplx["wear"] = terms.sum(axis=-1)
+    growth = np.log(np.abs(1.0 - cplx["wear"]))  # eq S1 for one wavelength per band
+    shape = (v.size, 2)
+    return ScreenResult(
+        case=case,
+        speed_kmh=v,
+        band_centre_m=lam,
+        band_edges_m=edges,
+        growth_rate=growth,
+        complex_=cplx,
+        wear_terms=terms,
+        operating_normal_force_N=np.full(shape, 1e5),
+        operating_creepage_x=np.full(shape, 2e-3),
+        settings={},
+        lines={
+            "sleeper_spacing_m": 0.6,
+            "pinned_pinned_Hz": 1050.0,
+            "sleeper_Hz": 380.0,
+            "campbell_crossings": [
+                {
+                    "label": "B-F (wheel (0,2) × bending 3)",
+                    "modes": ["wheel (0,2) sym backward", "bending 3 forward"],
+                    "speed_kmh": 140.0,
+                    "f_Hz": 520.0,
+                    "wavelength_m": 140.0 / 3.6 / 520.0,
+                },
+                {
+                    "label": "F-B (wheel (0,3) × bending 4)",
+                    "modes": ["wheel (0,3) sym forward", "bending 4 backward"],
+                    "speed_kmh": 160.0,
+                    "f_Hz": 540.0,
+                    "wavelength_m": 160.0 / 3.6 / 540.0,
+                },
+            ],
+        },
+    )
+
+
+def test_screening_figures_pass_the_layout_check(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every figure ``railcorr screen --plot`` writes (caught on their way into save_figure, so
+    the very figures of the files are checked), the growth map of ScreenResult.plot, and the
+    map and phasors of a sinusoid case (its corrugation line and band)."""
+    from railcorr.screening.figures import Overlay, figure_set
+
+    saved: dict[str, Any] = {}
+
+    def fake_save(fig: Any, path: Any, **_kw: Any) -> tuple[Path, ...]:
+        saved[Path(path).name] = fig
+        return (Path(path), Path(path).with_suffix(".svg"))
+
+    monkeypatch.setattr(plotting, "save_figure", fake_save)
+    res = _screen_result()
+    overlay = Overlay(
+        np.array([120.0, 140.0, 160.0]),
+        np.array([0.05, 0.08, 0.12]),
+        np.array([0, 1, 0], dtype=np.int64),
+        np.array([2e-7, -1e-7, 5e-8]),
+        "sweep.nc",
+    )
+    written = res.plot_set(tmp_path / "screen.png", overlay=overlay)
+    names = [f"screen_{k}.png" for k in figure_set(res) if k != "map"]
+    assert sorted(saved) == sorted(["screen.png", *names])
+    assert {"screen.svg", "screen_bands.svg", "screen_terms.svg"} <= {p.name for p in written}
+    assert sum(n.startswith("screen_transfer") for n in saved) >= 2
+    _ok(saved)
+    _ok(res.plot(rail=1))
+    sinusoid = _screen_result()
+    object.__setattr__(sinusoid, "lines", {"corrugation_wavelength_m": 0.05})
+    figs = figure_set(sinusoid)
+    _ok({k: figs[k] for k in ("map", "terms")})

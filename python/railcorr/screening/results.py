@@ -278,9 +278,12 @@ class ScreenResult:
         return draw_map(self, ax, rail=rail, overlay=overlay)
 
     def plot_set(self, path: str | Path, *, overlay: Any = None) -> list[Path]:
-        """The figure set: ``FILE.png`` (growth maps, both rails), ``FILE_bands.png`` (γ and
-        wear phase against wavelength at a few speeds), ``FILE_transfer.png`` (every transfer
-        function at the case's speed), ``FILE_terms.png`` (the parts of W as phasors)."""
+        """The figure set, each PNG with an SVG beside it: ``FILE.png`` (growth maps, both
+        rails), ``FILE_bands.png`` (γ and wear phase against wavelength at a few speeds),
+        ``FILE_transfer*.png`` (every transfer function at the case's speed, four figures:
+        :data:`railcorr.screening.figures.TRANSFER_FIGURES`), ``FILE_terms.png`` (the parts of
+        W as phasors); :func:`railcorr.screening.figures.figure_set` gives them unsaved.
+        Returns the paths written."""
         from railcorr.screening.figures import write_set
 
         return write_set(self, Path(path), overlay=overlay)
