@@ -43,15 +43,22 @@ wavelength_m = 0.11
 amplitude_m = 10e-6
 """
 
-#: Runs railcorr's CLI, then prints its own peak resident memory (bytes) on stderr.
+#: Runs railcorr's CLI, then prints its own peak resident memory (bytes) on stderr: VmHWM of
+#: its own address space (getrusage's ru_maxrss survives exec, so it would report the peak of
+#: the test process that spawned it).
 _PEAK = (
-    "import resource, sys\n"
+    "import sys\n"
     "from railcorr.cli import main\n"
+    "def hwm():\n"
+    "    for line in open('/proc/self/status'):\n"
+    "        if line.startswith('VmHWM:'):\n"
+    "            return int(line.split()[1]) * 1024\n"
+    "    import resource\n"
+    "    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
     "try:\n"
     "    rc = main(sys.argv[1:])\n"
     "finally:\n"
-    "    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024\n"
-    "    print(f'railcorr-test: peak {peak}', file=sys.stderr)\n"
+    "    print(f'railcorr-test: peak {hwm()}', file=sys.stderr)\n"
     "sys.exit(rc)\n"
 )
 

@@ -467,10 +467,10 @@ def test_cli_roughness_offset_and_user_spectrum(
 @pytest.mark.parametrize(
     ("args", "field"),
     [
-        (["--length-m", "-36"], "length_m"),
-        (["--spacing-m", "-0.001"], "spacing_m"),
+        (["--length-m", "-36"], "--length-m"),
+        (["--spacing-m", "-0.001"], "--spacing-m"),
         (["--spacing-m", "0.0007"], "spacing_m"),
-        (["--length-m", "nan"], "length_m"),
+        (["--length-m", "nan"], "--length-m"),
         (["--seed", "-3"], "seed"),
         (["--spectrum", "pink"], "spectrum"),
         (["--spectrum", "missing.csv"], "missing.csv"),

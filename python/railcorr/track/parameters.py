@@ -126,7 +126,10 @@ class TrackParameters:
 
     def __post_init__(self) -> None:
         s = _SECTION
-        object.__setattr__(self, "n_bays", v.integer(f"{s}.n_bays", self.n_bays, minimum=2))
+        # a million bays (600 km at 0.6 m) is far beyond any cyclic track and keeps L a float
+        object.__setattr__(
+            self, "n_bays", v.integer(f"{s}.n_bays", self.n_bays, minimum=2, maximum=10**6)
+        )
         object.__setattr__(
             self,
             "sleeper_model",
@@ -152,6 +155,11 @@ class TrackParameters:
                 f"{s}.rail_damping_ratio", self.rail_damping_ratio, 0.0, 1.0, high_open=True
             ),
         )
+        if not math.isfinite(self.n_bays * self.sleeper_spacing_m):
+            raise ConfigError(
+                f"{s}.sleeper_spacing_m",
+                f"{self.sleeper_spacing_m!r} m × {self.n_bays} bays is not a finite track length",
+            )
         if self.rail_seat_distance_m > self.sleeper_length_m:
             raise ConfigError(
                 f"{s}.rail_seat_distance_m",
