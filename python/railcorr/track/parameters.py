@@ -126,9 +126,10 @@ class TrackParameters:
 
     def __post_init__(self) -> None:
         s = _SECTION
-        # a million bays (600 km at 0.6 m) is far beyond any cyclic track and keeps L a float
+        # at most 2^53 bays: the count stays exact as a float, so L = n_bays × spacing is a
+        # number (a longer track is refused later, with its cost named)
         object.__setattr__(
-            self, "n_bays", v.integer(f"{s}.n_bays", self.n_bays, minimum=2, maximum=10**6)
+            self, "n_bays", v.integer(f"{s}.n_bays", self.n_bays, minimum=2, maximum=2**53)
         )
         object.__setattr__(
             self,
