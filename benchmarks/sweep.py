@@ -4,10 +4,11 @@ Run with ``.venv/bin/python benchmarks/sweep.py speedup [--points 4] [--workers 
 [--rounds 2]`` or ``.venv/bin/python benchmarks/sweep.py map [--speeds 25] [--short]
 [--out SWEEP.nc]``.
 
-* ``speedup``: the same ``--points`` points (a 6 m track, FASTSIM, the rigid wheelset, two
-  passages; speeds 100, 110, ...) with each worker count in turn, interleaved over ``--rounds``
-  rounds (the machine's speed drifts); prints each run's wall time and the speed-up of the
-  largest count over 1 worker (median of the rounds). Target (issue 21): >= 1.8 with 2 workers.
+* ``speedup``: the same ``--points`` points (a 6 m track, or ``--bays``, FASTSIM, the rigid
+  wheelset, two passages; speeds 100, 110, ...) with each worker count in turn, interleaved
+  over ``--rounds`` rounds (the machine's speed drifts); prints each run's wall time and the
+  speed-up of the largest count over 1 worker (median of the rounds). Target (issue 21):
+  >= 1.8 with 2 workers.
 * ``map``: a ``--speeds``-speed map (100..220 km/h) of the default case (``--short``: a 6 m
   track), on all cores; prints the wall time and the per-point times.
 
@@ -46,8 +47,10 @@ def _machine() -> str:
     )
 
 
-def speedup(points: int, workers: list[int], rounds: int) -> None:
-    case = Case.from_dict({k: dict(v) for k, v in SMALL.items()})
+def speedup(points: int, workers: list[int], rounds: int, bays: int = 10) -> None:
+    doc = {k: dict(v) for k, v in SMALL.items()}
+    doc["track"]["n_bays"] = bays  # longer points: the pool's fixed cost weighs less
+    case = Case.from_dict(doc)
     grid = {"speed_kmh": [100.0 + 10.0 * i for i in range(points)]}
     times: dict[int, list[float]] = {w: [] for w in workers}
     for r in range(rounds):
@@ -95,6 +98,7 @@ def main() -> None:
     s.add_argument("--points", type=int, default=4)
     s.add_argument("--workers", default="1,2")
     s.add_argument("--rounds", type=int, default=2)
+    s.add_argument("--bays", type=int, default=10, help="track bays of each point (10: 6 m)")
     m = sub.add_parser("map")
     m.add_argument("--speeds", type=int, default=25)
     m.add_argument("--short", action="store_true")
@@ -102,7 +106,7 @@ def main() -> None:
     args = ap.parse_args()
     print(_machine(), flush=True)
     if args.what == "speedup":
-        speedup(args.points, [int(w) for w in args.workers.split(",")], args.rounds)
+        speedup(args.points, [int(w) for w in args.workers.split(",")], args.rounds, args.bays)
     else:
         growth_map(args.speeds, args.short, args.out)
     print(_machine())
