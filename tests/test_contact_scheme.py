@@ -13,6 +13,7 @@ import pytest
 from railcorr import _core
 from railcorr import contact as rc
 from railcorr.case import Case
+from railcorr.contact.settings import ContactSettings
 from railcorr.errors import ConfigError
 from railcorr.interaction import Passage, initial_surfaces
 
@@ -170,3 +171,47 @@ def test_a_stepper_of_another_scheme_is_refused_by_the_compiled_loop() -> None:
     with pytest.raises(ConfigError) as err:
         passage.run(initial_surfaces(passage.case), engine="compiled", wear=False)
     assert err.value.field == "scheme"
+
+
+def test_quasi_steady_rolling_is_steady_rolling_for_each_steps_own_pressure() -> None:
+    """``rolling="steady"`` (the quasi-steady contrast): each step of both solvers is the steady
+    solution for that step's pressure, solved from rest (the warm start changes only the cost),
+    and differs from the transient step on the same corrugated rail (the non-steady term is
+    not small there: the test fails if the mode were ignored)."""
+    mesh = _mesh()
+    a = rc.TransientRolling(mesh, friction=0.3, tol=1e-9, solver="active-set", rolling="steady")
+    b = rc.TransientRolling(mesh, friction=0.3, tol=1e-9, solver="iterative", rolling="steady")
+    c = rc.TransientRolling(mesh, friction=0.3, tol=1e-9, solver="active-set")
+    assert a.rolling == b.rolling == "steady" and c.rolling == "transient"
+    assert a._stepper is not None and a._stepper.rolling == "steady"
+    apart = 0.0
+    for s in range(1, 10):
+        h = _h(mesh, s)
+        sa, sb, sc = (r.step(h, normal_force_N=100e3, **KW) for r in (a, b, c))
+        n = rc.solve_normal(mesh, h, normal_force_N=100e3, tol=1e-10)
+        cold = rc.solve_tangential(mesh, n, friction=0.3, steady=True, tol=1e-9, **KW)
+        bound = 0.3 * n.max_pressure_Pa
+        for other in (sb.tangential, cold):
+            dt = np.hypot(
+                sa.tangential.traction_x_Pa - other.traction_x_Pa,
+                sa.tangential.traction_y_Pa - other.traction_y_Pa,
+            ).max()
+            assert dt < 1e-6 * bound, (s, dt / bound)
+            assert sa.tangential.force_x_N == pytest.approx(other.force_x_N, rel=1e-6)
+        apart = max(apart, abs(sc.tangential.force_x_N / sa.tangential.force_x_N - 1.0))
+    assert apart > 0.01, apart
+
+
+def test_quasi_steady_rolling_is_named_and_checked() -> None:
+    mesh = _mesh()
+    with pytest.raises(ConfigError, match="rolling"):
+        rc.TransientRolling(mesh, friction=0.3, rolling="quasi")
+    with pytest.raises(ConfigError, match="rolling"):
+        _core.TransientStepper(mesh.kernel, rolling="quasi")
+    assert ContactSettings(rolling="steady").rolling == "steady"
+    with pytest.raises(ConfigError) as e:
+        ContactSettings(model="hertz-fastsim", rolling="steady")
+    assert e.value.field == "contact.rolling"
+    with pytest.raises(ConfigError) as e:
+        Case.from_dict({"contact": {"rolling": "steady-ish"}})
+    assert e.value.field == "contact.rolling" and "steady-ish" in str(e.value)

@@ -214,3 +214,18 @@ def test_a_hook_per_step_sees_the_python_loops_outcomes() -> None:
     for name in plain.data:
         np.testing.assert_array_equal(runs["compiled"].data[name], plain.data[name])
     np.testing.assert_array_equal(runs["compiled"].wear_depth_m, plain.wear_depth_m)  # type: ignore[arg-type]
+
+
+def test_kalker_quasi_steady_both_engines_agree_and_differ_from_non_steady() -> None:
+    """``contact.rolling = "steady"`` (the quasi-steady contrast of docs/paper.md) runs alike in
+    both loops (the stepper carries the mode), and its creep force over the corrugation is not
+    the non-steady one's."""
+    kalker = {"model": "kalker", "element_size_m": 2e-3}
+    short = {"track": {"n_bays": 2}, "run": {"run_in_m": 0.6}}
+    steady = _case(contact={**kalker, "rolling": "steady"}, **short)
+    _compare(steady)
+    a = Passage(steady).run(initial_surfaces(steady))
+    transient = _case(contact=kalker, **short)
+    b = Passage(transient).run(initial_surfaces(transient))
+    fa, fb = a.data["force_x_N"], b.data["force_x_N"]
+    assert np.max(np.abs(fa - fb)) > 1e-3 * np.max(np.abs(fb))

@@ -226,11 +226,18 @@ class TransientStepper:
     iterative solvers (counted in ``stats``).
     """
 
-    def __new__(cls, kernel: ContactKernel, *, scheme: str = "bdf3") -> Self: ...
+    def __new__(
+        cls, kernel: ContactKernel, *, scheme: str = "bdf3", rolling: str = "transient"
+    ) -> Self: ...
     @property
     def scheme(self) -> str:
         """The transport scheme of the local shift: "bdf3", "bdf2" or "paper" (its order ramps
         up from rest: BDF1 on the first step, BDF2 on the second)."""
+    @property
+    def rolling(self) -> str:
+        """Each step's tangential problem: "transient" (non-steady, eq 8) or "steady" (steady
+        rolling for the step's own pressure and creepages, warm-started from the last step:
+        the quasi-steady contrast)."""
     def step(
         self,
         h: npt.NDArray[np.float64],

@@ -7,8 +7,8 @@ use pyo3::prelude::*;
 
 use super::arrays::{count, direction, pair, slice, slice_opt};
 use crate::contact::{
-    normal, tangential, wear, Kernel, NormalLoad, NormalResult, Rolling, Scheme, Stepper,
-    TangentialResult,
+    normal, tangential, wear, Kernel, NormalLoad, NormalResult, Rolling, RollingMode, Scheme,
+    Stepper, TangentialResult,
 };
 use crate::error::{KernelError, Result};
 
@@ -378,11 +378,12 @@ pub struct TransientStepper {
 #[pymethods]
 impl TransientStepper {
     #[new]
-    #[pyo3(signature = (kernel, *, scheme="bdf3"))]
-    fn new(kernel: PyRef<'_, ContactKernel>, scheme: &str) -> PyResult<Self> {
+    #[pyo3(signature = (kernel, *, scheme="bdf3", rolling="transient"))]
+    fn new(kernel: PyRef<'_, ContactKernel>, scheme: &str, rolling: &str) -> PyResult<Self> {
         let scheme = Scheme::parse(scheme)?;
+        let rolling = RollingMode::parse(rolling)?;
         let k = kernel.kernel.clone();
-        let stepper = Stepper::with_scheme(&k, scheme);
+        let stepper = Stepper::with_scheme(&k, scheme).with_rolling(rolling);
         Ok(TransientStepper { kernel: k, stepper })
     }
 
@@ -390,6 +391,12 @@ impl TransientStepper {
     #[getter]
     fn scheme(&self) -> &'static str {
         self.stepper.scheme().name()
+    }
+
+    /// Each step's tangential problem: "transient" (non-steady) or "steady" (quasi-steady).
+    #[getter]
+    fn rolling(&self) -> &'static str {
+        self.stepper.rolling().name()
     }
 
     /// One step: normal problem for `h` and the load, then the transient tangential problem.

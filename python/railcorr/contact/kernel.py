@@ -745,6 +745,8 @@ class RollingStep:
 #: than the iterative solvers save (measured in docs/benchmarks.md, "Rust contact kernel");
 #: ``solver="active-set"`` can still be asked for.
 ACTIVE_SET_MAX_NODES = 6000
+#: Each step's tangential problem (:class:`TransientRolling`'s ``rolling``).
+ROLLING_MODES = ("transient", "steady")
 
 
 class TransientRolling:
@@ -767,6 +769,11 @@ class TransientRolling:
     the results' ``gap_m`` is then None). ``scheme``: the transport of the local shift (eq 8),
     "bdf3" (default), "bdf2" or the paper's "paper" (see :func:`solve_tangential`); its order
     ramps up from rest, so the first step from rest is the same for all three.
+
+    ``rolling="steady"`` poses each step's tangential problem as steady rolling for the step's
+    own pressure and creepages (the fixed point of the transient step, started from the last
+    step's tractions): the quasi-steady contact, with the non-steady term switched off, that
+    the paper argues against (§2.3). ``"transient"`` (default) is the non-steady step.
     """
 
     def __init__(
@@ -779,6 +786,7 @@ class TransientRolling:
         compute_gap: bool = True,
         solver: str = "auto",
         scheme: str = "bdf3",
+        rolling: str = "transient",
     ) -> None:
         self.mesh = mesh
         self.friction = v.positive("friction", friction)
@@ -790,8 +798,9 @@ class TransientRolling:
             choice = "active-set" if mesh.n_nodes <= ACTIVE_SET_MAX_NODES else "iterative"
         self.solver = choice
         self.scheme = _scheme(scheme)
+        self.rolling = v.choice("rolling", rolling, ROLLING_MODES)
         self._stepper = (
-            _core.TransientStepper(mesh.kernel, scheme=self.scheme)
+            _core.TransientStepper(mesh.kernel, scheme=self.scheme, rolling=self.rolling)
             if choice == "active-set"
             else None
         )
@@ -949,6 +958,21 @@ class TransientRolling:
         normal = _normal_from_core(self.mesh, ns, t1 - t0)
         if normal.touches_boundary:
             raise PotentialAreaError(self.mesh.area)
+        if self.rolling == "steady":  # the fixed point, started from the last step
+            ts = kern.solve_tangential(
+                normal.pressure_Pa,
+                creepage_x=creepage_x,
+                creepage_y=creepage_y,
+                spin_per_m=spin_per_m,
+                friction=self.friction,
+                steady=True,
+                initial_tx=levels[0][0] if levels else None,
+                initial_ty=levels[0][1] if levels else None,
+                scheme=self.scheme,
+                tol=self.tol,
+                max_iter=self.max_iter,
+            )
+            return normal, _tangential_from_core(ts, time.perf_counter() - t1, ())
         ts = kern.solve_tangential(
             normal.pressure_Pa,
             creepage_x=creepage_x,

@@ -3,8 +3,8 @@
 Keys (units in the names): ``model`` ("kalker" | "hertz-fastsim"), ``element_size_m``,
 ``friction``, ``curvature_radius_x_m``, ``curvature_radius_y_m``, ``youngs_modulus_Pa``,
 ``poisson_ratio``, ``tolerance``, ``max_iterations``, ``margin``, ``scheme`` ("bdf3" | "bdf2" |
-"paper"), ``fastsim_strips``. Defaults: ``railcorr/data/defaults/contact.toml`` (the material
-keys: ``material.toml``).
+"paper"), ``rolling`` ("transient" | "steady", Kalker only), ``fastsim_strips``. Defaults:
+``railcorr/data/defaults/contact.toml`` (the material keys: ``material.toml``).
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from railcorr.material import Material
 _D = section_defaults("contact")
 MODELS = ("kalker", "hertz-fastsim")
 SCHEMES = ("bdf3", "bdf2", "paper")
+ROLLINGS = ("transient", "steady")
 _MATERIAL_KEYS = ("youngs_modulus_Pa", "poisson_ratio")
 
 
@@ -42,6 +43,7 @@ class ContactSettings(Section):
     max_iterations: int = _D["max_iterations"]
     margin: float = _D["margin"]
     scheme: str = _D["scheme"]
+    rolling: str = _D["rolling"]
     fastsim_strips: int = _D["fastsim_strips"]
 
     def __post_init__(self) -> None:
@@ -68,6 +70,13 @@ class ContactSettings(Section):
         )
         set_(self, "margin", v.in_range(f"{s}.margin", self.margin, 1.0, 10.0))
         set_(self, "scheme", v.choice(f"{s}.scheme", self.scheme, SCHEMES))
+        set_(self, "rolling", v.choice(f"{s}.rolling", self.rolling, ROLLINGS))
+        if self.rolling == "steady" and self.model != "kalker":
+            raise ConfigError(
+                f"{s}.rolling",
+                f'"steady" is Kalker\'s steady rolling per step (model = "kalker"); '
+                f'model {self.model!r} takes only "transient"',
+            )
         set_(
             self,
             "fastsim_strips",

@@ -121,6 +121,7 @@ class KalkerWheel:
             max_iter=settings.max_iterations,
             compute_gap=False,
             scheme=settings.scheme,
+            rolling=settings.rolling,
         )
         self._kw = wear.coefficient_per_Pa
         self._sampler: SurfaceSampler | None = None

@@ -54,6 +54,8 @@ CONTRASTS: tuple[tuple[str, dict[str, Any], tuple[str, ...]], ...] = (
     ("hertz-fastsim", {"contact.model": "hertz-fastsim"}, tuple(SIMULATIONS)),
     ("rigid wheelset", {"vehicle.wheelset": "rigid"}, CROSSINGS),
     ("scheme paper", {"contact.scheme": "paper"}, CROSSINGS),
+    # Kalker's steady rolling per step: the non-steady term switched off (the paper's §2.3)
+    ("quasi-steady", {"contact.rolling": "steady"}, CROSSINGS),
 )
 
 #: The choices the paper leaves open or railcorr adds, at both crossings: (case key, values
@@ -704,10 +706,6 @@ def run_study(
             "a reduced plan (the issue's study is every group, 1 km/h scans and 8 seeds): "
             + json.dumps(plan.to_dict())
         )
-    notes.append(
-        "the quasi-steady contrast (a steady solve per step) is not run: the contact has no "
-        "steady-per-step mode yet; railcorr.study.mechanism's quasi-steady split stands in"
-    )
     witness = (
         run_screen(d / "screen", step_kmh=plan.scan_step_kmh, resume=resume or collect)
         if "screen" in plan.groups and not (collect and not (d / "screen").exists())

@@ -39,8 +39,10 @@ mod tangential;
 mod tests;
 
 use crate::contact::influence::Segments;
-use crate::contact::normal::{NormalLoad, NormalResult};
-use crate::contact::tangential::{validate_rolling, Rolling, Scheme, TangentialResult};
+use crate::contact::normal::{solve_normal_with, NormalLoad, NormalResult};
+use crate::contact::tangential::{
+    solve_steady, validate_rolling, ProductKind, Rolling, Scheme, TangentialResult,
+};
 use crate::contact::Kernel;
 use crate::error::{KernelError, Result};
 use crate::linalg::Cholesky;
@@ -64,6 +66,38 @@ pub enum StepperMode {
     /// Conjugate gradients on FFT products, warm-started (large areas: O(N log N) per
     /// iteration, O(N) memory).
     Krylov,
+}
+
+/// The tangential problem of each step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RollingMode {
+    /// Non-steady rolling: the tractions of the earlier steps carried by one element (eq 8).
+    #[default]
+    Transient,
+    /// Quasi-steady: each step is steady rolling for its own pressure and creepages (the
+    /// non-steady term switched off; the paper's contrast), warm-started from the last step.
+    Steady,
+}
+
+impl RollingMode {
+    /// "transient" or "steady".
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "transient" => Ok(RollingMode::Transient),
+            "steady" => Ok(RollingMode::Steady),
+            other => Err(KernelError::config(
+                "rolling",
+                format!("expected \"transient\" or \"steady\", got {other:?}"),
+            )),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RollingMode::Transient => "transient",
+            RollingMode::Steady => "steady",
+        }
+    }
 }
 
 /// From this many nodes on, [`Stepper::with_scheme`] steps in [`StepperMode::Krylov`] (the
@@ -160,6 +194,11 @@ pub struct Stepper {
     /// Products of a Krylov-mode CG before its fallback (`usize::MAX`, i.e. `max_iter`;
     /// lowered only in the tests that force fallbacks).
     max_products: usize,
+    /// Transient or quasi-steady steps; in steady steps the last step's tractions (the warm
+    /// start of the next; empty at rest).
+    rolling: RollingMode,
+    steady_tx: Vec<f64>,
+    steady_ty: Vec<f64>,
     pub stats: StepStats,
 }
 
@@ -210,12 +249,26 @@ impl Stepper {
         self.mode
     }
 
+    /// The same stepper with each step's tangential problem posed as `rolling` (at rest).
+    pub fn with_rolling(mut self, rolling: RollingMode) -> Self {
+        self.reset();
+        self.rolling = rolling;
+        self
+    }
+
+    /// Transient or quasi-steady steps.
+    pub fn rolling(&self) -> RollingMode {
+        self.rolling
+    }
+
     /// Back to rest: zero tractions, no warm start (the factors are dropped; counters and the
     /// scheme kept). The transport's order ramps up again from the next step.
     pub fn reset(&mut self) {
         let (stats, id, scheme, mode) = (self.stats, self.kernel_id, self.scheme, self.mode);
+        let rolling = self.rolling;
         let order = std::mem::take(&mut self.sweep_order);
         *self = Self::new_sized(self.n);
+        self.rolling = rolling;
         self.stats = stats;
         self.kernel_id = id;
         self.scheme = scheme;
@@ -255,6 +308,9 @@ impl Stepper {
             mode: StepperMode::ActiveSet,
             grid_levels: Vec::new(),
             max_products: usize::MAX,
+            rolling: RollingMode::Transient,
+            steady_tx: Vec::new(),
+            steady_ty: Vec::new(),
             stats: StepStats::default(),
         }
     }
@@ -292,6 +348,9 @@ impl Stepper {
         // The rolling parameters too, before the normal problem changes the state: an error must
         // leave the stepper as it was.
         validate_rolling(roll)?;
+        if self.rolling == RollingMode::Steady {
+            return self.step_steady(k, h, load, roll, tol, max_iter, want_gap);
+        }
         if self.mode == StepperMode::Krylov {
             return self.step_krylov(k, h, load, roll, tol, max_iter, want_gap);
         }
@@ -299,6 +358,55 @@ impl Stepper {
         let nr = self.normal(k, h, load, tol, max_iter, want_gap)?;
         let t1 = std::time::Instant::now();
         let tr = self.tangential(k, &nr.pressure, roll, tol, max_iter)?;
+        self.stats.last_normal_s = (t1 - t0).as_secs_f64();
+        self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
+        self.stats.normal_s += self.stats.last_normal_s;
+        self.stats.tangential_s += self.stats.last_tangential_s;
+        self.stats.steps += 1;
+        Ok((nr, tr))
+    }
+
+    /// A quasi-steady step: the normal problem as in a transient step, then steady rolling
+    /// ([`solve_steady`]) for its pressure, started from the last step's tractions. The steady
+    /// solution does not depend on the start, so only the cost depends on the history.
+    #[allow(clippy::too_many_arguments)]
+    fn step_steady(
+        &mut self,
+        k: &Kernel,
+        h: &[f64],
+        load: NormalLoad,
+        roll: &Rolling,
+        tol: f64,
+        max_iter: usize,
+        want_gap: bool,
+    ) -> Result<(NormalResult, TangentialResult)> {
+        let t0 = std::time::Instant::now();
+        let nr = match self.mode {
+            StepperMode::ActiveSet => self.normal(k, h, load, tol, max_iter, want_gap)?,
+            StepperMode::Krylov => {
+                let warm = self.pressure.iter().any(|&v| v > 0.0);
+                let init = warm.then(|| self.pressure.clone());
+                let nr = solve_normal_with(
+                    k,
+                    h,
+                    load,
+                    init.as_deref(),
+                    tol,
+                    max_iter,
+                    ProductKind::Fft,
+                )?;
+                self.stats.normal_passes += nr.iterations;
+                self.pressure.copy_from_slice(&nr.pressure);
+                nr
+            }
+        };
+        let t1 = std::time::Instant::now();
+        let init = (!self.steady_tx.is_empty())
+            .then(|| (self.steady_tx.as_slice(), self.steady_ty.as_slice()));
+        let tr = solve_steady(k, &nr.pressure, roll, init, self.scheme, tol, max_iter)?;
+        self.steady_tx.clone_from(&tr.tx);
+        self.steady_ty.clone_from(&tr.ty);
+        self.stats.tangential_passes += tr.iterations;
         self.stats.last_normal_s = (t1 - t0).as_secs_f64();
         self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
         self.stats.normal_s += self.stats.last_normal_s;

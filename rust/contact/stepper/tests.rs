@@ -661,3 +661,118 @@ fn the_mode_follows_the_size_of_the_area() {
     assert!(large.mesh.n() >= KRYLOV_MIN_NODES);
     assert_eq!(Stepper::new(&large).mode(), StepperMode::Krylov);
 }
+
+#[test]
+fn a_steady_step_is_the_limit_of_transient_steps_and_forgets_its_history() {
+    // On a smooth rail under constant load and creepage the transient steps settle, within a
+    // few patch lengths, on steady rolling: the quasi-steady stepper gives that limit at once,
+    // from its first step, while the first transient step from rest carries a fraction of it.
+    let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.3).unwrap();
+    let roll = paper_rolling();
+    let h = h_at(&k, 0.0, 0.0);
+    let load = NormalLoad::Force(100e3);
+    let mut tr_st = Stepper::new(&k);
+    let (_, first) = tr_st.step(&k, &h, load, &roll, 1e-8, 5000, false).unwrap();
+    let mut limit = first.force_x;
+    for _ in 0..250 {
+        limit = tr_st
+            .step(&k, &h, load, &roll, 1e-8, 5000, false)
+            .unwrap()
+            .1
+            .force_x;
+    }
+    let mut qs = Stepper::new(&k).with_rolling(RollingMode::Steady);
+    assert_eq!(qs.rolling(), RollingMode::Steady);
+    let one = qs.step(&k, &h, load, &roll, 1e-8, 5000, false).unwrap().1;
+    let two = qs.step(&k, &h, load, &roll, 1e-8, 5000, false).unwrap().1;
+    assert!(limit < 0.0 && one.force_x < 0.0);
+    assert!(
+        (one.force_x - limit).abs() <= 1e-4 * limit.abs(),
+        "steady {} vs transient limit {limit}",
+        one.force_x
+    );
+    assert!((two.force_x - one.force_x).abs() <= 1e-6 * limit.abs());
+    assert!(
+        first.force_x.abs() < 0.5 * limit.abs(),
+        "the first transient step from rest ({}) carries part of the steady force ({limit})",
+        first.force_x
+    );
+    // reset keeps the mode; the counters count the steady steps
+    qs.reset();
+    assert_eq!(qs.rolling(), RollingMode::Steady);
+    assert_eq!(qs.stats.steps, 2);
+}
+
+#[test]
+fn steady_steps_over_a_corrugated_rail_equal_cold_steady_solves_in_both_modes() {
+    // The warm start changes only the cost: each step equals steady rolling solved from rest
+    // for that step's pressure (to the tolerance), with the normal problem of either mode.
+    for (l, mode) in [(1e-3, StepperMode::ActiveSet), (1e-3, StepperMode::Krylov)] {
+        let k = Kernel::new(l, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+        let mut st =
+            Stepper::with_mode(&k, Scheme::default(), mode).with_rolling(RollingMode::Steady);
+        let roll = paper_rolling();
+        let mut p_ref: Option<Vec<f64>> = None;
+        for s in 0..12 {
+            let h = h_at(&k, s as f64 * l, 10e-6);
+            let (nr, tr) = st
+                .step(&k, &h, NormalLoad::Force(100e3), &roll, 1e-8, 20_000, false)
+                .unwrap();
+            let rn = solve_normal(
+                &k,
+                &h,
+                NormalLoad::Force(100e3),
+                p_ref.as_deref(),
+                1e-8,
+                20_000,
+            )
+            .unwrap();
+            let pmax = rn.pressure.iter().copied().fold(0.0, f64::max);
+            let dp = nr
+                .pressure
+                .iter()
+                .zip(&rn.pressure)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                dp <= 1e-5 * pmax,
+                "{mode:?} step {s}: pressure differs by {dp:e}"
+            );
+            let cold = solve_steady(
+                &k,
+                &nr.pressure,
+                &roll,
+                None,
+                Scheme::default(),
+                1e-8,
+                20_000,
+            )
+            .unwrap();
+            let dt = tr
+                .tx
+                .iter()
+                .zip(&cold.tx)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                dt <= 1e-5 * 0.28 * pmax,
+                "{mode:?} step {s}: tractions differ from the cold steady solve by {dt:e}"
+            );
+            assert!((tr.force_x - cold.force_x).abs() <= 1e-5 * cold.force_x.abs());
+            p_ref = Some(rn.pressure);
+        }
+    }
+}
+
+#[test]
+fn the_rolling_mode_is_parsed_by_name() {
+    assert_eq!(RollingMode::parse("steady").unwrap(), RollingMode::Steady);
+    assert_eq!(
+        RollingMode::parse("transient").unwrap(),
+        RollingMode::Transient
+    );
+    assert_eq!(RollingMode::default(), RollingMode::Transient);
+    let e = RollingMode::parse("quasi").unwrap_err();
+    assert_eq!(e.field(), Some("rolling"));
+    assert!(e.to_string().contains("quasi"));
+}
