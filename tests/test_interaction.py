@@ -15,11 +15,13 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from railcorr import contact as rc
 from railcorr.case import Case
 from railcorr.cli import main
 from railcorr.contact.fastsim import HertzNormal
 from railcorr.errors import ConfigError, RailcorrError
 from railcorr.interaction import WHEEL_OF_RAIL, Passage, PassageResult, initial_surfaces
+from railcorr.interaction import passage as passage_module
 from railcorr.interaction.vehicle import rigid_wheelset
 from railcorr.surface import IrregularitySpec
 from railcorr.wheelset import WheelsetConfig, build_wheelset
@@ -69,7 +71,9 @@ def test_mean_normal_force_is_the_static_wheel_load(wheelset: str, coarse_wheels
     """On a smooth rail at low speed the lap mean of N is axle_load/2 within 0.1 % (the issue's
     bar): over a lap-periodic motion the wheelset's vertical momentum returns, so the mean
     contact forces carry the static load exactly, whatever the sleeper-passing ripple."""
-    case = _case(vehicle={"wheelset": wheelset, "speed_kmh": 30.0}, run={"run_in_m": 6.0})
+    # (the flexible wheelset at 2 mm needs 90 km/h: below its loop-gain bound, docs/interaction.md)
+    speed = 30.0 if wheelset == "rigid" else 90.0
+    case = _case(vehicle={"wheelset": wheelset, "speed_kmh": speed}, run={"run_in_m": 6.0})
     res = _run(case, wheelset=coarse_wheelset if wheelset == "flexible" else None)
     N = res["normal_force_N"]
     assert np.all(np.abs(N.mean(axis=1) / 100e3 - 1.0) < 1e-3)
@@ -339,6 +343,78 @@ def test_a_slow_vehicle_runs_at_the_static_load_or_is_refused_by_name() -> None:
     ) as e:
         Passage(_case(vehicle={"speed_kmh": 1.0}))
     assert e.value.field == "run.step_m"
+
+
+def test_a_flexible_wheelset_too_slow_for_its_step_is_refused_where_it_would_oscillate(
+    coarse_wheelset: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The flexible wheelset at 40 km/h, 1 mm (loop gain 0.39): let run, the smooth rail's
+    lateral force settles into a limit cycle near 900 Hz with F_y ~10 kN rms, where the true
+    answer is ~0 (no lateral creepage); at 0.5 mm (gain 0.195) it is ~60 N rms, as at 0.25 mm
+    (docs/interaction.md, "Low speeds"). So the flexible wheelset's bound (0.2) refuses the first,
+    naming the step, and runs the second."""
+    case = _case(
+        vehicle={"wheelset": "flexible", "speed_kmh": 40.0},
+        contact={"element_size_m": 1e-3},
+        run={"run_in_m": 3.0},
+    )
+    with pytest.raises(ConfigError, match=r"above 0.2 \(the flexible wheelset's\)") as e:
+        Passage(case, wheelset=coarse_wheelset)
+    assert e.value.field == "run.step_m"
+    fine = _case(
+        vehicle={"wheelset": "flexible", "speed_kmh": 40.0},
+        contact={"element_size_m": 0.5e-3},
+        run={"run_in_m": 3.0},
+    )
+    p = Passage(fine, wheelset=coarse_wheelset)
+    assert p.cross_gain < 0.2
+    clean = p.run(initial_surfaces(fine))["force_y_N"]
+    assert np.max(np.std(clean, axis=1)) < 500.0
+    # the refused case, run past the bound, oscillates: the bound is where it starts
+    monkeypatch.setitem(passage_module.MAX_CROSS_GAIN, "flexible", 1.0)
+    ringing = Passage(case, wheelset=coarse_wheelset).run(initial_surfaces(case))["force_y_N"]
+    assert np.min(np.std(ringing, axis=1)) > 5e3
+
+
+def test_slow_rolling_gives_the_quasi_static_creep_forces() -> None:
+    """The rigid wheelset on a smooth rail at 5, 10 and 20 km/h (Kalker, 1 mm: gains 1.5, 0.39,
+    0.10): the lap's mean F_x is steady rolling (an independent steady solve for the lap's mean
+    normal force and creepage) to 1e-6 at 5 and 10 km/h and 2e-4 at 20 km/h (measured 2e-8,
+    1e-7, 6e-5), departing as the speed grows, with no lateral force. The creepage is the
+    prescribed one shifted by the rail's bending under the load (the head's surface strain,
+    ~8 % of 0.2 %: both rails alike)."""
+    worst = []
+    for v, tol in ((5.0, 1e-6), (10.0, 1e-6), (20.0, 2e-4)):
+        case = _case(
+            vehicle={"speed_kmh": v},
+            contact={"model": "kalker", "element_size_m": 1e-3},
+            run={"run_in_m": 3.0},
+        )
+        p = Passage(case)
+        res = p.run(initial_surfaces(case))
+        err = 0.0
+        for r in (0, 1):
+            w = p.wheels[r]
+            n = rc.solve_normal(
+                w.mesh, w._h_geo, normal_force_N=float(res["normal_force_N"][r].mean()), tol=1e-10
+            )
+            qs = rc.solve_tangential(
+                w.mesh,
+                n,
+                friction=case.contact.friction,
+                steady=True,
+                creepage_x=float(res["creepage_x"][r].mean()),
+                creepage_y=float(res["creepage_y"][r].mean()),
+                spin_per_m=case.rails.spin_per_m[r],
+                tol=1e-9,
+            )
+            err = max(err, abs(res["force_x_N"][r].mean() / qs.force_x_N - 1.0))
+            assert np.max(np.abs(res["force_y_N"][r])) < 1e-3 * abs(qs.force_x_N)
+            shift = res["creepage_x"][r].mean() - case.rails.mean_creepage_x[r]
+            assert -3e-4 < shift < -1e-4, shift
+        assert err < tol, (v, err)
+        worst.append(err)
+    assert worst[2] > worst[0]
 
 
 def test_the_loop_gain_follows_the_step_and_the_speed() -> None:

@@ -64,10 +64,12 @@ StepHook = Callable[[int, int, tuple[ContactOutcome, ContactOutcome]], None]
 #: Patch lengths (2a) rolled on the spot to reach the steady tractions before the run: the
 #: transient start-up decays ×10 per patch length (docs/contact.md), so 4 give 1e-4.
 PRE_ROLL_PATCH_LENGTHS = 4.0
-#: Largest loop gain of the step's explicit coupling (:meth:`Passage._cross_gain`) accepted.
-#: Measured (smooth rail, 2 mm): the flexible wheelset runs clean at 0.34–1.3, rings at 2.8 and
-#: diverges at 8.7; the rigid one runs at 0.37, diverges at 3.9 (docs/interaction.md).
-MAX_CROSS_GAIN = 2.0
+#: Largest loop gain of the step's explicit coupling (:meth:`Passage._cross_gain`) accepted,
+#: by wheelset. Measured on a smooth rail (docs/interaction.md, "Low speeds"): the rigid
+#: wheelset runs clean at 0.37–1.5 and diverges at 3.9; the flexible one settles, from 0.25 on,
+#: into a spurious lateral limit cycle at 600–950 Hz (F_y ~10–20 kN rms; halving the step
+#: removes it) and runs clean at ≤ 0.195.
+MAX_CROSS_GAIN = {"rigid": 2.0, "flexible": 0.2}
 #: Largest mismatch of approach and displacements after a step, per mean approach: ~1.5 % of
 #: the normal force at that step.
 LOOP_TOLERANCE = 1e-2
@@ -146,16 +148,18 @@ class Passage:
 
     def _set_coupling(self) -> None:
         self.cross_gain = self._cross_gain(self._n_static)
-        if self.cross_gain > MAX_CROSS_GAIN:
-            veh = self.case.vehicle
-            ratio = self.cross_gain / MAX_CROSS_GAIN
+        veh = self.case.vehicle
+        limit = MAX_CROSS_GAIN["rigid" if veh.wheelset == "rigid" else "flexible"]
+        if self.cross_gain > limit:
+            ratio = self.cross_gain / limit
             raise ConfigError(
                 "run.step_m",
                 f"{self.dx_m:g} m at vehicle.speed_kmh = {veh.speed_kmh:g}: the forces the step "
                 "takes from the previous steps (the wheels' creep damping, the other wheel's "
                 f"load) would feed back with a loop gain of {self.cross_gain:.2f}, above "
-                f"{MAX_CROSS_GAIN}, where the step rings and then diverges (docs/interaction.md, "
-                f"low speeds); the gain grows like Δx/V²: shorten run.step_m to about "
+                f"{limit} (the {veh.wheelset} wheelset's), where the step rings or settles into "
+                "a spurious oscillation (docs/interaction.md, low speeds); the gain grows like "
+                "Δx/V²: shorten run.step_m to about "
                 f"{0.9 * self.dx_m / ratio:.2g} m (contact.element_size_m for the Kalker model) "
                 f"or run above about {1.1 * veh.speed_kmh * math.sqrt(ratio):.3g} km/h",
             )
