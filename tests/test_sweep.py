@@ -417,3 +417,40 @@ def test_the_growth_map_is_centred_on_zero_hatched_and_its_labels_do_not_overlap
                     labels[i].get_text(),
                     labels[j].get_text(),
                 )
+
+
+def test_the_screen_maps_overlay_reads_a_real_sweep_and_its_point_files(
+    serial: SweepResult,
+) -> None:
+    """``railcorr screen --overlay`` on files ``railcorr sweep`` wrote (not made-up arrays): the
+    sweep's seed mean at each finished speed, a point's own growth rates at its case's speed,
+    the failed 5 km/h point and the empty bands left out."""
+    from railcorr.screening.figures import Overlay
+
+    sweep_file = str(Path(serial.points_dir).with_suffix(".nc"))
+    ov = Overlay.read([sweep_file])
+    mean = serial.growth_rate_mean
+    assert mean is not None
+    ok = np.isfinite(mean[1])  # the 100 km/h row; the 5 km/h one failed
+    assert ov.growth_rate.size == int(ok.sum()) > 0
+    assert set(ov.speed_kmh) == {100.0} and set(ov.rail) == {0, 1}
+    want = {
+        (int(r), float(serial.band_centre_m[b])): float(mean[1, r, b])
+        for r, b in zip(*np.nonzero(ok), strict=True)
+    }
+    got = {
+        (int(r), float(w)): float(g)
+        for r, w, g in zip(ov.rail, ov.wavelength_m, ov.growth_rate, strict=True)
+    }
+    assert got.keys() == want.keys()
+    np.testing.assert_allclose([got[k] for k in want], list(want.values()), rtol=1e-12)
+    # a point's file (relative to the sweep file's folder): 100 km/h, seed 1
+    point = str(Path(sweep_file).parent / serial.point_file[1, 0])
+    one = Overlay.read([point])
+    assert set(one.speed_kmh) == {100.0}
+    own = serial.growth_rate[1, 0]
+    assert one.growth_rate.size == int(np.isfinite(own).sum())
+    np.testing.assert_allclose(np.sort(one.growth_rate), np.sort(own[np.isfinite(own)]), rtol=1e-12)
+    both = Overlay.read([sweep_file, point])
+    assert both.growth_rate.size == ov.growth_rate.size + one.growth_rate.size
+    assert both.source == f"S.nc, {Path(point).name}"
