@@ -402,7 +402,7 @@ impl Stepper {
         };
         let t1 = std::time::Instant::now();
         let init = (!self.steady_tx.is_empty())
-            .then(|| (self.steady_tx.as_slice(), self.steady_ty.as_slice()));
+            .then_some((self.steady_tx.as_slice(), self.steady_ty.as_slice()));
         let tr = solve_steady(k, &nr.pressure, roll, init, self.scheme, tol, max_iter)?;
         self.steady_tx.clone_from(&tr.tx);
         self.steady_ty.clone_from(&tr.ty);
