@@ -36,12 +36,7 @@ impl Stepper {
         want_gap: bool,
     ) -> Result<(NormalResult, TangentialResult)> {
         let t0 = std::time::Instant::now();
-        let warm = self.pressure.iter().any(|&v| v > 0.0);
-        let init = warm.then(|| self.pressure.clone());
-        let mut nr =
-            solve_normal_with(k, h, load, init.as_deref(), tol, max_iter, ProductKind::Fft)?;
-        self.stats.normal_passes += nr.iterations;
-        self.pressure.copy_from_slice(&nr.pressure);
+        let nr = self.normal_krylov(k, h, load, tol, max_iter, want_gap)?;
         let t1 = std::time::Instant::now();
         let pz = &nr.pressure;
         validate(k, pz, roll, tol, max_iter)?;
@@ -147,14 +142,30 @@ impl Stepper {
         self.grid_levels.insert(0, lv);
         self.grid_levels
             .truncate(self.scheme.order().min(MAX_ORDER));
+        self.count_step(t0, t1);
+        Ok((nr, tr))
+    }
+
+    /// The normal problem of a Krylov-mode step: Polonsky–Keer CG on FFT products, started
+    /// from the last step's pressure (`gap` emptied unless `want_gap`).
+    pub(super) fn normal_krylov(
+        &mut self,
+        k: &Kernel,
+        h: &[f64],
+        load: NormalLoad,
+        tol: f64,
+        max_iter: usize,
+        want_gap: bool,
+    ) -> Result<NormalResult> {
+        let warm = self.pressure.iter().any(|&v| v > 0.0);
+        let init = warm.then(|| self.pressure.clone());
+        let mut nr =
+            solve_normal_with(k, h, load, init.as_deref(), tol, max_iter, ProductKind::Fft)?;
+        self.stats.normal_passes += nr.iterations;
+        self.pressure.copy_from_slice(&nr.pressure);
         if !want_gap {
             nr.gap = Vec::new();
         }
-        self.stats.last_normal_s = (t1 - t0).as_secs_f64();
-        self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
-        self.stats.normal_s += self.stats.last_normal_s;
-        self.stats.tangential_s += self.stats.last_tangential_s;
-        self.stats.steps += 1;
-        Ok((nr, tr))
+        Ok(nr)
     }
 }

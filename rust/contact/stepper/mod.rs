@@ -39,9 +39,9 @@ mod tangential;
 mod tests;
 
 use crate::contact::influence::Segments;
-use crate::contact::normal::{solve_normal_with, NormalLoad, NormalResult};
+use crate::contact::normal::{NormalLoad, NormalResult};
 use crate::contact::tangential::{
-    solve_steady, validate_rolling, ProductKind, Rolling, Scheme, TangentialResult,
+    solve_steady, validate_rolling, Rolling, Scheme, TangentialResult,
 };
 use crate::contact::Kernel;
 use crate::error::{KernelError, Result};
@@ -358,12 +358,17 @@ impl Stepper {
         let nr = self.normal(k, h, load, tol, max_iter, want_gap)?;
         let t1 = std::time::Instant::now();
         let tr = self.tangential(k, &nr.pressure, roll, tol, max_iter)?;
+        self.count_step(t0, t1);
+        Ok((nr, tr))
+    }
+
+    /// Counts a finished step: its normal problem took t0..t1, its tangential one t1..now.
+    fn count_step(&mut self, t0: std::time::Instant, t1: std::time::Instant) {
         self.stats.last_normal_s = (t1 - t0).as_secs_f64();
         self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
         self.stats.normal_s += self.stats.last_normal_s;
         self.stats.tangential_s += self.stats.last_tangential_s;
         self.stats.steps += 1;
-        Ok((nr, tr))
     }
 
     /// A quasi-steady step: the normal problem as in a transient step, then steady rolling
@@ -383,22 +388,7 @@ impl Stepper {
         let t0 = std::time::Instant::now();
         let nr = match self.mode {
             StepperMode::ActiveSet => self.normal(k, h, load, tol, max_iter, want_gap)?,
-            StepperMode::Krylov => {
-                let warm = self.pressure.iter().any(|&v| v > 0.0);
-                let init = warm.then(|| self.pressure.clone());
-                let nr = solve_normal_with(
-                    k,
-                    h,
-                    load,
-                    init.as_deref(),
-                    tol,
-                    max_iter,
-                    ProductKind::Fft,
-                )?;
-                self.stats.normal_passes += nr.iterations;
-                self.pressure.copy_from_slice(&nr.pressure);
-                nr
-            }
+            StepperMode::Krylov => self.normal_krylov(k, h, load, tol, max_iter, want_gap)?,
         };
         let t1 = std::time::Instant::now();
         let init = (!self.steady_tx.is_empty())
@@ -407,11 +397,7 @@ impl Stepper {
         self.steady_tx.clone_from(&tr.tx);
         self.steady_ty.clone_from(&tr.ty);
         self.stats.tangential_passes += tr.iterations;
-        self.stats.last_normal_s = (t1 - t0).as_secs_f64();
-        self.stats.last_tangential_s = t1.elapsed().as_secs_f64();
-        self.stats.normal_s += self.stats.last_normal_s;
-        self.stats.tangential_s += self.stats.last_tangential_s;
-        self.stats.steps += 1;
+        self.count_step(t0, t1);
         Ok((nr, tr))
     }
 }
