@@ -19,7 +19,7 @@ from railcorr import contact as rc
 from railcorr.case import Case
 from railcorr.cli import main
 from railcorr.contact.fastsim import HertzNormal
-from railcorr.errors import ConfigError, RailcorrError
+from railcorr.errors import ConfigError, ConvergenceError, RailcorrError
 from railcorr.interaction import WHEEL_OF_RAIL, Passage, PassageResult, initial_surfaces
 from railcorr.interaction import passage as passage_module
 from railcorr.interaction.vehicle import rigid_wheelset
@@ -322,12 +322,13 @@ def test_an_ellipse_outgrowing_the_fastsim_grid_is_refused_by_name() -> None:
 # ------------------------------------------------------------------ low speeds
 def test_a_slow_vehicle_runs_at_the_static_load_or_is_refused_by_name() -> None:
     """At 20 km/h (rigid wheelset, 2 mm) the step's explicit loop gain is about 0.2: the passage
-    runs and the smooth rail carries the static load. At 1 km/h the gain is ~90 (the creep
-    damping on the wheelset within a 7 ms step): refused before anything runs, naming the step
-    and what would run."""
+    runs explicitly and the smooth rail carries the static load. At 1 km/h the gain is ~90 (the
+    creep damping on the wheelset within a 7 ms step): "auto" takes the implicit step, and the
+    explicit one asked for is refused before anything runs, naming the key and what would run."""
     slow = _case(vehicle={"speed_kmh": 20.0}, run={"run_in_m": 3.0})
     p = Passage(slow)
     assert 0.1 < p.cross_gain < 0.4  # measured 0.21
+    assert p.coupling == "explicit"
     res = p.run(initial_surfaces(slow))
     N = res["normal_force_N"]
     # the mean is the static load; the sleepers modulate it (with a kink at each: the point
@@ -338,59 +339,98 @@ def test_a_slow_vehicle_runs_at_the_static_load_or_is_refused_by_name() -> None:
     for n in N:
         power = np.abs(np.fft.rfft(n - n.mean())) ** 2
         assert power[n.size // 4 :].sum() < 1e-2 * power.sum()
+    assert Passage(_case(vehicle={"speed_kmh": 1.0})).coupling == "implicit"
     with pytest.raises(
-        ConfigError, match=r"shorten run.step_m to about .* or run above about"
+        ConfigError, match=r"set run.coupling = .*shorten run.step_m to about .* or run above"
     ) as e:
-        Passage(_case(vehicle={"speed_kmh": 1.0}))
-    assert e.value.field == "run.step_m"
+        Passage(_case(vehicle={"speed_kmh": 1.0}, run={"coupling": "explicit"}))
+    assert e.value.field == "run.coupling"
 
 
-def test_a_flexible_wheelset_too_slow_for_its_step_is_refused_where_it_would_oscillate(
+def test_the_rigid_slip_takes_the_transports_difference_or_the_wheel_rings(
     coarse_wheelset: Any, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The flexible wheelset at 40 km/h, 1 mm (loop gain 0.39): let run, the smooth rail's
-    lateral force settles into a limit cycle near 900 Hz with F_y ~10 kN rms, where the true
-    answer is ~0 (no lateral creepage); at 0.5 mm (gain 0.195) it is ~60 N rms, as at 0.25 mm
-    (docs/interaction.md, "Low speeds"). So the flexible wheelset's bound (0.2) refuses the first,
-    naming the step, and runs the second."""
+    """The flexible wheelset at 40 km/h on a smooth rail, FASTSIM with BDF3 at 1 mm: the lateral
+    force is the sleeper-passing ripple, ~60 N rms (no lateral creepage). With the structures'
+    motion entering the local shift as its last increment alone (BDF1 against the BDF3
+    transport: the stick force half a step late, a negative damping ωΔt/4) the wheel's axial
+    mode on the contact's stiffness settles into a limit cycle near 900 Hz with F_y ~10 kN rms,
+    the defect behind the old low-speed bound (docs/interaction.md, "Low speeds")."""
     case = _case(
         vehicle={"wheelset": "flexible", "speed_kmh": 40.0},
         contact={"element_size_m": 1e-3},
         run={"run_in_m": 3.0},
     )
-    with pytest.raises(ConfigError, match=r"above 0.2 \(the flexible wheelset's\)") as e:
-        Passage(case, wheelset=coarse_wheelset)
-    assert e.value.field == "run.step_m"
-    fine = _case(
-        vehicle={"wheelset": "flexible", "speed_kmh": 40.0},
-        contact={"element_size_m": 0.5e-3},
-        run={"run_in_m": 3.0},
-    )
-    p = Passage(fine, wheelset=coarse_wheelset)
-    assert p.cross_gain < 0.2
-    clean = p.run(initial_surfaces(fine))["force_y_N"]
+    p = Passage(case, wheelset=coarse_wheelset)
+    assert p.coupling == "explicit"  # gain 0.39: below the automatic switch
+    clean = p.run(initial_surfaces(case))["force_y_N"]
     assert np.max(np.std(clean, axis=1)) < 500.0
-    # the refused case, run past the bound, oscillates: the bound is where it starts
-    monkeypatch.setitem(passage_module.MAX_CROSS_GAIN, "flexible", 1.0)
+    import railcorr.interaction.compiled as compiled_module
+
+    for mod in (passage_module, compiled_module):
+        monkeypatch.setattr(mod, "increment_weights", lambda scheme: (1.0,))
     ringing = Passage(case, wheelset=coarse_wheelset).run(initial_surfaces(case))["force_y_N"]
     assert np.min(np.std(ringing, axis=1)) > 5e3
 
 
-def test_slow_rolling_gives_the_quasi_static_creep_forces() -> None:
-    """The rigid wheelset on a smooth rail at 5, 10 and 20 km/h (Kalker, 1 mm: gains 1.5, 0.39,
-    0.10): the lap's mean F_x is steady rolling (an independent steady solve for the lap's mean
-    normal force and creepage) to 1e-6 at 5 and 10 km/h and 2e-4 at 20 km/h (measured 2e-8,
-    1e-7, 6e-5), departing as the speed grows, with no lateral force. The creepage is the
-    prescribed one shifted by the rail's bending under the load (the head's surface strain,
-    ~8 % of 0.2 %: both rails alike)."""
+def test_the_implicit_step_equals_the_explicit_one_where_both_run(
+    coarse_wheelset: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """At 40 km/h (flexible, FASTSIM, 1 mm, a 40 mm corrugation; gain 0.39) the implicit step
+    iterated to 1e-6 of the wheel load gives every force history of the explicit step to 1e-4
+    of the wheel load (measured 1.4, 1.2 and 4.3 N on N, F_x, F_y, 14–43 % of the bar: the
+    explicit step's extrapolated coupling terms, falling 6–10× at half the step), in 1–3 solves
+    a step; cut at one solve, it fails by name."""
+    doc = dict(
+        vehicle={"wheelset": "flexible", "speed_kmh": 40.0},
+        contact={"element_size_m": 1e-3},
+        run={"run_in_m": 3.0},
+        irregularity={"kind": "sinusoid", "wavelength_m": 0.04, "amplitude_m": 5e-6},
+    )
+    ex = Passage(_case(**doc), wheelset=coarse_wheelset)
+    res_ex = ex.run(initial_surfaces(ex.case))
+    doc["run"] = {"run_in_m": 3.0, "coupling": "implicit"}
+    im = Passage(_case(**doc), wheelset=coarse_wheelset)
+    res_im = im.run(initial_surfaces(im.case))
+    assert 1.0 < im.solves_per_step < 3.0
+    load = float(np.mean(res_ex["normal_force_N"]))
+    for name in ("normal_force_N", "force_x_N", "force_y_N"):
+        assert np.max(np.abs(res_ex[name] - res_im[name])) < 1e-4 * load, name
+    monkeypatch.setattr(passage_module, "MAX_COUPLING_SOLVES", 1)
+    with pytest.raises(
+        ConvergenceError, match=r"implicit vehicle–track step at step 1 .*run\.coupling"
+    ):
+        Passage(_case(**doc), wheelset=coarse_wheelset).run(initial_surfaces(im.case))
+
+
+@pytest.fixture(scope="module")
+def default_wheelset() -> Any:
+    return build_wheelset(WheelsetConfig.from_dict({}))
+
+
+@pytest.mark.parametrize("wheelset", ["rigid", "flexible"])
+def test_slow_rolling_gives_the_quasi_static_creep_forces(
+    wheelset: str, default_wheelset: Any
+) -> None:
+    """Metro and tram speeds, 5, 10 and 20 km/h on a smooth rail (Kalker, 1 mm, the default
+    step), with the rigid and the default flexible wheelset (explicit gains 1.5, 0.39, 0.10 and
+    20, 7.5, 2.5: "auto" takes the implicit step from 1 on): the lap's mean F_x is steady
+    rolling (an independent steady solve for the lap's mean normal force and creepage) to 1e-6,
+    1e-6, 2e-4 (rigid; measured 2e-8, 1e-7, 6e-5) and 1e-5, 1e-4, 5e-4 (flexible; measured
+    4.5e-6, 3.9e-5, 2.2e-4: the implicit step's tolerance, 1e-6 of the load, is ~5e-6 of F_x),
+    departing as the speed grows (the non-steady terms), with no lateral force beyond the
+    sleepers' ripple. The creepage is the prescribed one
+    shifted by the rail's bending under the load (the head's surface strain, ~8 % of 0.2 %:
+    both rails alike)."""
     worst = []
-    for v, tol in ((5.0, 1e-6), (10.0, 1e-6), (20.0, 2e-4)):
+    bars = (1e-6, 1e-6, 2e-4) if wheelset == "rigid" else (1e-5, 1e-4, 5e-4)
+    for v, tol in zip((5.0, 10.0, 20.0), bars, strict=True):
         case = _case(
-            vehicle={"speed_kmh": v},
+            vehicle={"speed_kmh": v, "wheelset": wheelset},
             contact={"model": "kalker", "element_size_m": 1e-3},
             run={"run_in_m": 3.0},
         )
-        p = Passage(case)
+        p = Passage(case, wheelset=default_wheelset if wheelset == "flexible" else None)
         res = p.run(initial_surfaces(case))
         err = 0.0
         for r in (0, 1):
@@ -409,9 +449,11 @@ def test_slow_rolling_gives_the_quasi_static_creep_forces() -> None:
                 tol=1e-9,
             )
             err = max(err, abs(res["force_x_N"][r].mean() / qs.force_x_N - 1.0))
-            assert np.max(np.abs(res["force_y_N"][r])) < 1e-3 * abs(qs.force_x_N)
-            shift = res["creepage_x"][r].mean() - case.rails.mean_creepage_x[r]
-            assert -3e-4 < shift < -1e-4, shift
+            fy_bar = 1e-3 if wheelset == "rigid" else 1e-2
+            assert np.std(res["force_y_N"][r]) < fy_bar * abs(qs.force_x_N), (v, r)
+            if wheelset == "rigid":
+                shift = res["creepage_x"][r].mean() - case.rails.mean_creepage_x[r]
+                assert -3e-4 < shift < -1e-4, shift
         assert err < tol, (v, err)
         worst.append(err)
     assert worst[2] > worst[0]

@@ -342,8 +342,10 @@ def test_screening_W_against_railcorr_run_hertz_fastsim(
     """W of the linear model against one passage of `railcorr run` (rigid wheelset, Hertz +
     FASTSIM at l = 2 mm, 2.4 m track, run-in 3 laps, 0.1 µm on three lines at 100 km/h), both
     rails: with the contact at the mean load (default suite, 6 s) magnitude within 5 % and phase
-    within 3° (measured 25 Dec: 0.1–3.0 %, ≤ 0.3°); averaged over the bay's load cycle at 5
-    loads (slow) within 3 % and 1° (9 loads measured: 0.1–2.2 %, ≤ 0.2°)."""
+    within 3° (measured 25 Dec with the rigid slip by the scheme's difference: 0.1–3.0 %,
+    ≤ 0.33°; with the old last-increment slip in the time domain alone, 38.7 mm was 12 % and
+    3.6° off); averaged over the bay's load cycle at 5 loads (slow) within 3 % and 1°
+    (measured 0.3–1.9 %, ≤ 0.24°)."""
     case = _multisine_case(tmp_path, LINES, 1e-7)
     with single_threaded_blas():
         Wtd = time_domain_W(case, tmp_path / "run.nc", LINES)

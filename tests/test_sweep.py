@@ -36,11 +36,11 @@ SMALL = {
     "track": {"n_bays": 5},
     "rails": {"nodes_per_element": 2},
     "contact": {"model": "hertz-fastsim", "element_size_m": 2e-3},
-    "run": {"run_in_m": 3.0, "passages": 1},
+    "run": {"run_in_m": 3.0, "passages": 1, "coupling": "explicit"},
     "irregularity": {"kind": "iso3095", "seed": 1},
 }
-#: 5 km/h fails at run time (the step's coupling gain, a ConfigError of the passage): the
-#: point that raises; 100 km/h runs.
+#: 5 km/h fails at run time (the explicit step's coupling gain, 3.0 at 2 mm, above its bound: a
+#: ConfigError of the passage naming run.coupling): the point that raises; 100 km/h runs.
 GRID = {"speed_kmh": [5.0, 100.0], "seed": [1, 2]}
 
 
@@ -68,7 +68,7 @@ def serial(tmp_path_factory: pytest.TempPathFactory) -> SweepResult:
 def test_a_point_that_raises_is_reported_and_the_rest_complete(serial: SweepResult) -> None:
     assert serial.status.shape == (2, 2)
     assert (serial.status[0] == "failed").all() and (serial.status[1:] == "ok").all()
-    assert all("run.step_m" in e and "vehicle.speed_kmh = 5" in e for e in serial.error[0])
+    assert all("run.coupling" in e and "vehicle.speed_kmh = 5" in e for e in serial.error[0])
     assert np.isnan(serial.growth_rate[0]).all()
     g = serial.growth_rate[1:]
     assert np.isfinite(g).sum() > 0.5 * g.size  # most bands hold ISO 3095 content
@@ -81,7 +81,7 @@ def test_a_point_that_raises_is_reported_and_the_rest_complete(serial: SweepResu
         assert (p05[1:][ok] <= mean[1:][ok]).all() and (mean[1:][ok] <= p95[1:][ok]).all()
     # the point's failure is on disk, for the user and for --resume
     err = json.loads((Path(serial.points_dir) / "p0000.error.json").read_text(encoding="utf-8"))
-    assert err["status"] == "failed" and "run.step_m" in err["error"] and err["traceback"]
+    assert err["status"] == "failed" and "run.coupling" in err["error"] and err["traceback"]
 
 
 def test_the_sweep_file_holds_the_grid_and_reads_back(serial: SweepResult) -> None:
@@ -341,7 +341,7 @@ def test_the_cli_on_a_dask_cluster_over_tls_gives_the_same_arrays(
             cwd=tmp_path,
         )
     assert p.returncode == 3, p.stderr  # two points failed: said, and recorded
-    assert "2 of 4 points failed" in p.stderr and "run.step_m" in p.stderr
+    assert "2 of 4 points failed" in p.stderr and "run.coupling" in p.stderr
     summary = json.loads(p.stdout)
     assert summary["points_failed"] == 2 and summary["points_ok"] == 2
     best = summary["rails"][0]["largest_growth"]
@@ -398,12 +398,13 @@ def test_the_growth_map_is_centred_on_zero_hatched_and_its_labels_do_not_overlap
     canvas = FigureCanvasAgg(axs[0, 0].get_figure())
     canvas.draw()
     renderer = canvas.get_renderer()
-    for ax in axs.ravel():
+    assert axs.shape == (1, 2)  # one panel, both rails
+    for rail, ax in enumerate(axs[0]):
         mesh = next(c for c in ax.collections if isinstance(c, QuadMesh))
         assert mesh.norm.vcenter == 0.0
         assert np.allclose(mesh.cmap(mesh.norm(0.0))[:3], 1.0, atol=0.05)  # zero is white
         hatched = [c for c in ax.collections if isinstance(c, PatchCollection)]
-        _, p05, p95 = res.map_of(0, 0)
+        _, p05, p95 = res.map_of(0, rail)
         assert p05 is not None and p95 is not None
         n_straddle = int(((p05 < 0) & (p95 > 0)).sum())
         assert sum(len(c.get_paths()) for c in hatched) == n_straddle

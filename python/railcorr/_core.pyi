@@ -262,6 +262,11 @@ class TransientStepper:
     def reset(self) -> None:
         """Back to rest: zero tractions, the transport's history cleared (its order ramps up
         again), factors dropped; the scheme kept."""
+    def mark(self) -> None:
+        """Remembers the history the next step reads (the earlier steps' tractions)."""
+    def rewind(self) -> None:
+        """Back to the history of the last ``mark()``: the next step is solved as if the steps
+        since had not been taken (the warm starts are kept); ConfigError without a mark."""
     @property
     def stats(self) -> dict[str, int]:
         """steps, normal_passes, tangential_passes, factor_updates, refactorisations,

@@ -24,6 +24,8 @@ _DR = section_defaults("rails")
 _DRUN = section_defaults("run")
 
 WHEELSETS = ("flexible", "rigid")
+#: How a time step couples the contact forces to the structures (``[run] coupling``).
+COUPLINGS = ("auto", "explicit", "implicit")
 #: Fastest vehicle accepted, km/h: far above any railway, far below a typo's 1e6.
 MAX_SPEED_KMH = 1000.0
 #: Most simulated passages of one run (``[run] passages``, ``--passages``).
@@ -145,7 +147,11 @@ class RunSettings(Section):
     rolling equilibrium); ``step_m``: distance per time step, None = the contact element side
     (required by the Kalker model; the Hertz model may refine it); ``passages``: simulated
     passages of ``railcorr run``; ``passages_per_update``: real passages one simulated passage
-    stands for (N_u of eq 20's update z_n = z_{n−1} − N_u Δz).
+    stands for (N_u of eq 20's update z_n = z_{n−1} − N_u Δz); ``coupling``: "explicit" takes
+    the other forces of a step (the tangential ones, the other wheel's) from the last steps,
+    "implicit" iterates the step until every contact force agrees with the structures' response
+    to it (low speeds), "auto" the implicit step where the explicit one would ring
+    (docs/interaction.md, "Low speeds").
     """
 
     SECTION = "run"
@@ -154,10 +160,12 @@ class RunSettings(Section):
     step_m: float | None = _DRUN.get("step_m")
     passages: int = _DRUN["passages"]
     passages_per_update: float = _DRUN["passages_per_update"]
+    coupling: str = _DRUN["coupling"]
 
     def __post_init__(self) -> None:
         s = self.SECTION
         _set(self, "run_in_m", v.non_negative(f"{s}.run_in_m", self.run_in_m))
+        _set(self, "coupling", v.choice(f"{s}.coupling", self.coupling, COUPLINGS))
         if self.step_m is not None:
             _set(self, "step_m", v.positive(f"{s}.step_m", self.step_m))
         _set(

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use super::arrays::{count, direction, pair, slice, slice_opt};
 use crate::contact::{
     normal, tangential, wear, Kernel, NormalLoad, NormalResult, Rolling, RollingMode, Scheme,
-    Stepper, TangentialResult,
+    Stepper, StepperHistory, TangentialResult,
 };
 use crate::error::{KernelError, Result};
 
@@ -373,6 +373,8 @@ impl ContactKernel {
 pub struct TransientStepper {
     pub(crate) kernel: Kernel,
     pub(crate) stepper: Stepper,
+    /// The history of the last `mark` (what `rewind` puts back).
+    mark: Option<StepperHistory>,
 }
 
 #[pymethods]
@@ -384,7 +386,11 @@ impl TransientStepper {
         let rolling = RollingMode::parse(rolling)?;
         let k = kernel.kernel.clone();
         let stepper = Stepper::with_scheme(&k, scheme).with_rolling(rolling);
-        Ok(TransientStepper { kernel: k, stepper })
+        Ok(TransientStepper {
+            kernel: k,
+            stepper,
+            mark: None,
+        })
     }
 
     /// The transport scheme of the local shift ("bdf3", "bdf2" or "paper").
@@ -436,6 +442,24 @@ impl TransientStepper {
     /// Back to rest (zero tractions, no warm start).
     fn reset(&mut self) {
         self.stepper.reset();
+        self.mark = None;
+    }
+
+    /// Remembers the history the next step reads (the earlier steps' tractions), so that the
+    /// step can be solved again after `rewind`.
+    fn mark(&mut self) {
+        self.mark = Some(self.stepper.history());
+    }
+
+    /// Back to the history of the last `mark`: the next step is solved as if the steps since
+    /// had not been taken (to the tolerance; the warm starts are kept). The mark stays.
+    fn rewind(&mut self) -> PyResult<()> {
+        match &self.mark {
+            Some(h) => Ok(self.stepper.restore(h)?),
+            None => {
+                Err(KernelError::config("rewind", "no mark() since the start or reset()").into())
+            }
+        }
     }
 
     /// Counters: steps, active-set passes, factor updates, refactorisations, fallbacks.

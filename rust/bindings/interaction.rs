@@ -422,6 +422,7 @@ impl PassageLoop {
             mean_y: pair_of(py, d, "mean_creepage_y")?,
             spin: pair_of(py, d, "spin_per_m")?,
             head_height: f64_of(py, d, "rail_head_height_m")?,
+            slip_weights: vec_of(py, d, "slip_weights")?,
             wear: item(py, d, "wear")?.extract::<bool>()?,
             q: vec_of(py, d, "q")?,
             qd: vec_of(py, d, "qd")?,

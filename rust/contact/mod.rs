@@ -26,7 +26,7 @@ pub use influence::Block;
 pub use kernel::{Kernel, FFT_MIN_NODES};
 pub use mesh::Mesh;
 pub use normal::{solve_normal, solve_normal_with, NormalLoad, NormalResult};
-pub use stepper::{RollingMode, StepStats, Stepper, StepperMode, KRYLOV_MIN_NODES};
+pub use stepper::{RollingMode, StepStats, Stepper, StepperHistory, StepperMode, KRYLOV_MIN_NODES};
 pub use tangential::{
     solve_steady, solve_steady_krylov, solve_steady_pseudo_time, solve_transient,
     solve_transient_krylov, History, ProductKind, Rolling, Scheme, TangentialResult,

@@ -120,6 +120,8 @@ struct StepInput {
     compliance: f64,
     roll: [f64; 3],
     want_wear: bool,
+    /// The step's increment of the relative motion (x, y) at the contact, m.
+    inc: [f64; 2],
 }
 
 /// One rail's task of a step: its wheel's contact, then (on the recorded lap) its wear onto the
@@ -174,6 +176,9 @@ pub struct PassageSetup {
     pub mean_y: [f64; 2],
     pub spin: [f64; 2],
     pub head_height: f64,
+    /// β_i of the rigid slip over the last increments of the relative motion at the contacts,
+    /// the transport scheme's own difference (1 to 3 weights; `increment_weights` in Python).
+    pub slip_weights: Vec<f64>,
     /// Compute each recorded step's wear at the contact's points (mapped onto the rail where
     /// the side has a mapper; kept for [`Passage::last`] in any case).
     pub wear: bool,
@@ -232,6 +237,9 @@ pub struct Core {
     q_star: Vec<f64>,
     q_pred: Vec<f64>,
     tmp_w: Vec<f64>,
+    /// The last increments of the relative motion (lag, rail, x/y), most recent first: zero
+    /// before the start, which is at rest.
+    slip_hist: [[[f64; 2]; 2]; 2],
 }
 
 impl Passage {
@@ -263,6 +271,13 @@ impl Passage {
                 ));
             }
         }
+        if !(1..=3).contains(&s.slip_weights.len()) || s.slip_weights.iter().any(|b| !b.is_finite())
+        {
+            return Err(KernelError::config(
+                "slip_weights",
+                format!("1 to 3 finite weights, got {:?}", s.slip_weights),
+            ));
+        }
         let prev_start = s.n_run_in.saturating_sub(s.n_lap);
         let n_prev = s.n_run_in - prev_start;
         let record = Record {
@@ -284,6 +299,7 @@ impl Passage {
             q_star: vec![0.0; nw],
             q_pred: vec![0.0; nw],
             tmp_w: vec![0.0; nw],
+            slip_hist: [[[0.0; 2]; 2]; 2],
             s,
         };
         Ok(Passage { core, sides })
@@ -474,17 +490,27 @@ impl Core {
                 - p.ct[r][r] * np[r];
             // the rail surface's longitudinal motion h ψ over the step
             let du_rail = h * 0.5 * dt * (s.psid[r] + psid_pred[r]);
+            let inc = [du_w[3 * i] - du_rail, du_w[3 * i + 1]];
+            // the rigid slip by the transport's own difference of the relative motion
+            let beta = &s.slip_weights;
+            let mut slip = [beta[0] * inc[0], beta[0] * inc[1]];
+            for (lag, b) in beta.iter().enumerate().skip(1) {
+                for c in 0..2 {
+                    slip[c] += b * self.slip_hist[lag - 1][r][c];
+                }
+            }
             inp[r] = StepInput {
                 ic,
                 x: x_c,
                 approach: -uc_star[zi] - p.w_star[r] - cross,
                 compliance: cw.at(zi, zi) + p.ct[r][r],
                 roll: [
-                    s.mean_x[r] + (du_w[3 * i] - du_rail) / s.dx,
-                    s.mean_y[r] + du_w[3 * i + 1] / s.dx,
+                    s.mean_x[r] + slip[0] / s.dx,
+                    s.mean_y[r] + slip[1] / s.dx,
                     s.spin[r],
                 ],
                 want_wear: want,
+                inc,
             };
         }
         self.pending = p;
@@ -557,6 +583,8 @@ impl Core {
             }
         }
         s.psid = psid_new;
+        self.slip_hist[1] = self.slip_hist[0];
+        self.slip_hist[0] = [inp[0].inc, inp[1].inc];
         self.k = k;
         self.last = Some((*inp, outs));
     }
@@ -712,6 +740,7 @@ mod tests {
             mean_y: [0.0; 2],
             spin: [0.0; 2],
             head_height: 0.09,
+            slip_weights: vec![11.0 / 6.0, -7.0 / 6.0, 1.0 / 3.0],
             wear: true,
             // both contact points at −δ₀ − w: bounce only
             q: vec![-delta0 - n0 / kt, 0.0],

@@ -194,11 +194,24 @@ class TransientFastsim:
         )
         self._history: list[tuple[FloatArray, FloatArray, NDArray[np.bool_]]] = []
         self._steps = 0
+        self._mark: tuple[list[tuple[FloatArray, FloatArray, NDArray[np.bool_]]], int] | None
+        self._mark = None
 
     def reset(self) -> None:
         """Back to rest."""
         self._history.clear()
         self._steps = 0
+        self._mark = None
+
+    def mark(self) -> None:
+        """Remembers the state the next step reads, so that :meth:`rewind` can retake it."""
+        self._mark = (list(self._history), self._steps)
+
+    def rewind(self) -> None:
+        """Back to the state of the last :meth:`mark` (the steps since are forgotten)."""
+        if self._mark is None:
+            raise ConfigError("rewind", "no mark() since the start or reset()")
+        self._history, self._steps = list(self._mark[0]), self._mark[1]
 
     def pressure(self, hertz: HertzState) -> FloatArray:
         """The elliptic Hertz pressure averaged over each element (ny, nx), Pa.

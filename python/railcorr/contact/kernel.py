@@ -814,6 +814,7 @@ class TransientRolling:
         self._levels: tuple[tuple[FloatArray, FloatArray], ...] = ()
         self._failed: str | None = None
         self._step = 0
+        self._mark: tuple[Any, ...] | None = None
 
     @property
     def step_count(self) -> int:
@@ -848,6 +849,24 @@ class TransientRolling:
         self._levels = ()
         self._failed = None
         self._step = 0
+        self._mark = None
+
+    def mark(self) -> None:
+        """Remembers the state the next step reads (the earlier steps' tractions), so that the
+        step can be solved again, with other inputs, after :meth:`rewind` (the vehicle–track
+        step's implicit coupling)."""
+        if self._stepper is not None:
+            self._stepper.mark()
+        self._mark = (self._normal, self._tangential, self._carry, self._levels, self._step)
+
+    def rewind(self) -> None:
+        """Back to the state of the last :meth:`mark`: the next step is solved as if the steps
+        since had not been taken (to the tolerance: the solvers' warm starts are kept)."""
+        if self._mark is None:
+            raise ConfigError("rewind", "no mark() since the start or reset()")
+        if self._stepper is not None:
+            self._stepper.rewind()
+        self._normal, self._tangential, self._carry, self._levels, self._step = self._mark
 
     def step(
         self,

@@ -33,3 +33,22 @@ def coefficients(scheme: str, steps_taken: int) -> tuple[float, ...]:
     order = min(len(full) - 1, steps_taken + 1)
     ramp = ("paper", "bdf2", "bdf3")[order - 1]
     return BDF_COEFFICIENTS[ramp] if order < len(full) - 1 else full
+
+
+def increment_weights(scheme: str) -> tuple[float, ...]:
+    """β_i of the scheme's difference of a rigid displacement y over its last k increments:
+    Σ_j a_j y_{n+1−j} = Σ_{i<k} β_i Δ_{n+1−i}, Δ_m = y_m − y_{m−1}, β_i = Σ_{j≤i} a_j
+    (paper: 1; BDF2: 3/2, −1/2; BDF3: 11/6, −7/6, 1/3).
+
+    The structures' motion enters the local shift as a rigid slip W; taken with the same
+    difference as the contact's own displacement, a contact in full stick follows the wheel
+    exactly (S = 0 ⇔ u + y constant). Taken as the last increment alone (BDF1) against a BDF2/3
+    transport, the stick force lags the displacement by half a step: negative damping
+    ζ ≈ ω Δt/4 of the modes the contact's stiffness holds (docs/interaction.md, "Low speeds").
+    """
+    a = BDF_COEFFICIENTS[scheme]
+    out, acc = [], 0.0
+    for aj in a[:-1]:
+        acc += aj
+        out.append(acc)
+    return tuple(out)

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from railcorr import _core
 from railcorr.contact.kernel import PotentialAreaError
-from railcorr.contact.schemes import BDF_COEFFICIENTS
+from railcorr.contact.schemes import BDF_COEFFICIENTS, increment_weights
 from railcorr.errors import ConfigError
 from railcorr.interaction.contacts import ContactOutcome, HertzFastsimWheel, KalkerWheel
 from railcorr.interaction.results import PassageResult
@@ -58,9 +58,10 @@ def _i(a: Any) -> NDArray[np.int64]:
 
 
 def supported(passage: Passage) -> bool:
-    """Whether the compiled loop can run this passage: every Kalker wheel on the compiled
+    """Whether the compiled loop can run this passage: the explicit step (the implicit one,
+    for low speeds, runs in the reference loop) and every Kalker wheel on the compiled
     active-set stepper (the iterative solver of very large meshes stays in Python)."""
-    return all(
+    return passage.coupling == "explicit" and all(
         not isinstance(w, KalkerWheel) or getattr(w.rolling, "_stepper", None) is not None
         for w in passage.wheels
     )
@@ -268,6 +269,7 @@ def run_loop(
         mean_creepage_y=_f(rails.mean_creepage_y),
         spin_per_m=_f(rails.spin_per_m),
         rail_head_height_m=passage.rail_head_height_m,
+        slip_weights=_f(np.array(increment_weights(passage.case.contact.scheme))),
         wear=wear or on_step is not None,
         q=_f(start["q"][order]),
         qd=_f(start["qd"][order]),

@@ -142,6 +142,14 @@ class KalkerWheel:
     def reset(self) -> None:
         self.rolling.reset()
 
+    def mark(self) -> None:
+        """Remembers the contact's state, so that the next step can be retaken (:meth:`rewind`)."""
+        self.rolling.mark()
+
+    def rewind(self) -> None:
+        """Back to the state of the last :meth:`mark`."""
+        self.rolling.rewind()
+
     def semi_axis_x_m(self, normal_force_N: float) -> float:
         """Hertz's semi-axis along x for the force (sizes the pre-roll)."""
         s = self.settings
@@ -233,6 +241,14 @@ class HertzFastsimWheel:
 
     def reset(self) -> None:
         self.fastsim.reset()
+
+    def mark(self) -> None:
+        """Remembers the contact's state, so that the next step can be retaken (:meth:`rewind`)."""
+        self.fastsim.mark()
+
+    def rewind(self) -> None:
+        """Back to the state of the last :meth:`mark`."""
+        self.fastsim.rewind()
 
     def semi_axis_x_m(self, normal_force_N: float) -> float:
         """Hertz's semi-axis along x for the force (sizes the pre-roll)."""

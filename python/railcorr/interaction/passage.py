@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railcorr.contact.fastsim import FastsimGrid, HertzNormal, HertzState, TransientFastsim
+from railcorr.contact.schemes import increment_weights
 from railcorr.contact.theory import kalker_coefficients
 from railcorr.errors import ConfigError, ConvergenceError, RailcorrError
 from railcorr.interaction.contacts import ContactOutcome, HertzFastsimWheel, KalkerWheel
@@ -64,12 +65,19 @@ StepHook = Callable[[int, int, tuple[ContactOutcome, ContactOutcome]], None]
 #: Patch lengths (2a) rolled on the spot to reach the steady tractions before the run: the
 #: transient start-up decays ×10 per patch length (docs/contact.md), so 4 give 1e-4.
 PRE_ROLL_PATCH_LENGTHS = 4.0
-#: Largest loop gain of the step's explicit coupling (:meth:`Passage._cross_gain`) accepted,
-#: by wheelset. Measured on a smooth rail (docs/interaction.md, "Low speeds"): the rigid
-#: wheelset runs clean at 0.37–1.5 and diverges at 3.9; the flexible one settles, from 0.25 on,
-#: into a spurious lateral limit cycle at 600–950 Hz (F_y ~10–20 kN rms; halving the step
-#: removes it) and runs clean at ≤ 0.195.
-MAX_CROSS_GAIN = {"rigid": 2.0, "flexible": 0.2}
+#: Largest loop gain of the explicit step (:meth:`Passage._cross_gain`) accepted. Measured on a
+#: smooth rail with the rigid and the default flexible wheelset (docs/interaction.md, "Low
+#: speeds"): clean up to 1.5 (rigid) and 3.6 (flexible); the rigid wheelset diverges at 3.0,
+#: the flexible one misses the loop's tolerance at 5.7.
+MAX_EXPLICIT_GAIN = 2.0
+#: ``run.coupling = "auto"`` takes the implicit step from this explicit loop gain on (where the
+#: explicit step still agrees with it to 1e-4 of the creep force).
+AUTO_IMPLICIT_GAIN = 1.0
+#: The implicit step's bar: every contact force within this share of the static wheel load of
+#: the structures' response to it (0.1 N on a 100 kN wheel), ...
+COUPLING_TOLERANCE = 1e-6
+#: ... in at most this many solves per wheel and step.
+MAX_COUPLING_SOLVES = 40
 #: Largest mismatch of approach and displacements after a step, per mean approach: ~1.5 % of
 #: the normal force at that step.
 LOOP_TOLERANCE = 1e-2
@@ -149,17 +157,21 @@ class Passage:
     def _set_coupling(self) -> None:
         self.cross_gain = self._cross_gain(self._n_static)
         veh = self.case.vehicle
-        limit = MAX_CROSS_GAIN["rigid" if veh.wheelset == "rigid" else "flexible"]
-        if self.cross_gain > limit:
-            ratio = self.cross_gain / limit
+        choice = self.case.run.coupling
+        if choice == "auto":
+            choice = "implicit" if self.cross_gain > AUTO_IMPLICIT_GAIN else "explicit"
+        #: "explicit" or "implicit": how this passage's steps couple the forces.
+        self.coupling = choice
+        if choice == "explicit" and self.cross_gain > MAX_EXPLICIT_GAIN:
+            ratio = self.cross_gain / MAX_EXPLICIT_GAIN
             raise ConfigError(
-                "run.step_m",
-                f"{self.dx_m:g} m at vehicle.speed_kmh = {veh.speed_kmh:g}: the forces the step "
-                "takes from the previous steps (the wheels' creep damping, the other wheel's "
-                f"load) would feed back with a loop gain of {self.cross_gain:.2f}, above "
-                f"{limit} (the {veh.wheelset} wheelset's), where the step rings or settles into "
-                "a spurious oscillation (docs/interaction.md, low speeds); the gain grows like "
-                "Δx/V²: shorten run.step_m to about "
+                "run.coupling",
+                f'"explicit" with run.step_m = {self.dx_m:g} m at vehicle.speed_kmh = '
+                f"{veh.speed_kmh:g}: the forces the step takes from the previous steps (the "
+                "wheels' creep damping, the other wheel's load) would feed back with a loop gain "
+                f"of {self.cross_gain:.2f}, above {MAX_EXPLICIT_GAIN:g}, where the step diverges "
+                "(docs/interaction.md, low speeds); the gain grows like Δx/V²: set "
+                'run.coupling = "implicit" or "auto", shorten run.step_m to about '
                 f"{0.9 * self.dx_m / ratio:.2g} m (contact.element_size_m for the Kalker model) "
                 f"or run above about {1.1 * veh.speed_kmh * math.sqrt(ratio):.3g} km/h",
             )
@@ -191,7 +203,7 @@ class Passage:
         linear theory, the steepest slope), normal rows −(C_zz + c_Hertz)⁻¹ × the compliances to
         the other forces. For a pure one-step recursion extrapolated forces would need
         ρ < 1/3; the tractions' memory makes the passage more tolerant (measured thresholds at
-        :data:`MAX_CROSS_GAIN`), so ρ serves as a predictor of the low-speed limit.
+        :data:`MAX_EXPLICIT_GAIN`), so ρ serves as a predictor of the low-speed limit.
         """
         maps = self.track_dyn.contact_maps(0.0)
         Uv = (2.0 / self.dt_s) * maps.U
@@ -335,6 +347,8 @@ class Passage:
                 )
         loop = _ReferenceLoop(self, surfaces, start, mappers, worn, wear or on_step is not None)
         out = loop.run(progress=progress, on_step=on_step)
+        #: Contact solves per wheel and step of the last passage (1 for the explicit step).
+        self.solves_per_step = max(loop.coupling_solves, loop.n_total) / max(loop.n_total, 1)
         return self._check_loop(self._result(surfaces, start, out, worn if wear else None, t_wall))
 
     def _set_up(
@@ -500,6 +514,14 @@ class _ReferenceLoop:
         self.psid = start.psid0.copy()
         self.loss = np.zeros(2, dtype=np.int64)
         self.loop_residual = 0.0
+        # the implicit step's inverse Jacobian (carried from step to step) and its solve count
+        self.inv_jacobian = -np.eye(6)
+        self.coupling_solves = 0
+        # the rigid slip's weights over the last increments of the structures' relative motion
+        # at the contacts (the transport's own difference), and those increments (lag, rail,
+        # x/y), most recent first: zero before the start, which is at rest
+        self.beta = increment_weights(p.case.contact.scheme)
+        self.slip_history = np.zeros((len(self.beta) - 1, 2, 2))
         self.times = dict.fromkeys(("contact", "track", "wheelset", "wear"), 0.0)
 
     def run(self, *, progress: bool, on_step: StepHook | None) -> LoopOutput:
@@ -565,41 +587,113 @@ class _ReferenceLoop:
         t1 = clock()
         ws, q = p.wheelset, self.q
         q_star = p.ws_nm.predict(q, self.qd, self.qdd) + self.q_const
-        Fp = 2.0 * self.F - self.F_old  # extrapolated forces for the small coupling terms
-        Np = Fp[[3 * WHEEL_OF_RAIL[0] + 2, 3 * WHEEL_OF_RAIL[1] + 2]]
-        q_pred = q_star + p._Uw @ Fp
         pred.update(
             q_star=q_star,
             uc_star=ws.Phi @ q_star,
-            Fp=Fp,
-            Np=Np,
-            du_w=ws.Phi @ (q_pred - q) + ws.Phi_conv @ (q + q_pred) * (0.5 * dt),
-            psid_pred=pred["psid_star"] + pred["Cpsi"] @ Np,
+            Fp=2.0 * self.F - self.F_old,  # extrapolated forces for the small coupling terms
         )
         self.times["track"] += t1 - t0
         self.times["wheelset"] += clock() - t1
         return pred
 
+    def _coupled(self, pred: dict[str, Any], F: FloatArray) -> dict[str, Any]:
+        """What the contacts take from the forces F (6, by wheel) besides their own normal
+        force: the wheel's contact displacements over the step and the rails' section rotation
+        rates, with the wheelset and the track loaded by F."""
+        p, q = self.p, self.q
+        ws = p.wheelset
+        Np = F[[3 * WHEEL_OF_RAIL[0] + 2, 3 * WHEEL_OF_RAIL[1] + 2]]
+        q_pred = pred["q_star"] + p._Uw @ F
+        return dict(
+            F=F,
+            Np=Np,
+            du_w=ws.Phi @ (q_pred - q) + ws.Phi_conv @ (q + q_pred) * (0.5 * p.dt_s),
+            psid_pred=pred["psid_star"] + pred["Cpsi"] @ Np,
+        )
+
     def _contacts(
         self, k: int, ic: int, x_c: float, pred: dict[str, Any]
     ) -> tuple[list[ContactOutcome], list[tuple[float, float]]]:
-        """Step 2: both contacts solved with their own normal force implicit; returns the
-        outcomes and the creepages (x, y) by rail."""
+        """Step 2: both contacts solved with their own normal force implicit, the other forces
+        extrapolated (explicit) or iterated to agreement (implicit, :meth:`_implicit`);
+        returns the outcomes and the creepages (x, y) by rail."""
+        t0 = time.perf_counter()
+        if self.p.coupling == "implicit":
+            outs, creep, inc = self._implicit(k, ic, x_c, pred)
+        else:
+            outs, creep, inc = self._solve(k, ic, x_c, pred, self._coupled(pred, pred["Fp"]))
+        if self.slip_history.shape[0]:
+            self.slip_history = np.concatenate([inc[None], self.slip_history[:-1]])
+        self.times["contact"] += time.perf_counter() - t0
+        return outs, creep
+
+    def _implicit(
+        self, k: int, ic: int, x_c: float, pred: dict[str, Any]
+    ) -> tuple[list[ContactOutcome], list[tuple[float, float]], FloatArray]:
+        """The implicit step: the contact forces F (6) such that the contacts, solved with the
+        structures loaded by F, give F again, R(F) = G(F) − F = 0. Broyden's method on R with
+        the inverse Jacobian kept from step to step (it changes little), started at the
+        extrapolated forces; each trial solve is retaken from the same contact state."""
+        p = self.p
+        tol = COUPLING_TOLERANCE * float(np.max(p._n_static))
+        F = pred["Fp"].copy()
+        H = self.inv_jacobian
+        for w in p.wheels:
+            w.mark()
+        s = R_old = None
+        worst = math.inf
+        for solves in range(1, MAX_COUPLING_SOLVES + 1):
+            outs, creep, inc = self._solve(k, ic, x_c, pred, self._coupled(pred, F))
+            R = p._forces6(outs) - F
+            worst = float(np.max(np.abs(R)))
+            if worst <= tol:
+                self.coupling_solves += solves
+                self.inv_jacobian = H
+                return outs, creep, inc
+            if s is not None and R_old is not None:
+                y = R - R_old
+                Hy = H @ y
+                denom = float(s @ Hy)
+                if abs(denom) > 1e-300:
+                    H = H + np.outer(s - Hy, s @ H) / denom  # "good" Broyden update
+            s = -H @ R
+            F, R_old = F + s, R
+            for w in p.wheels:
+                w.rewind()
+        raise ConvergenceError(
+            f"the implicit vehicle–track step at step {k} (x = {x_c:.4f} m; run.coupling, "
+            "vehicle.speed_kmh, run.step_m)",
+            MAX_COUPLING_SOLVES,
+            worst,
+            tol,
+        )
+
+    def _solve(
+        self, k: int, ic: int, x_c: float, pred: dict[str, Any], cpl: dict[str, Any]
+    ) -> tuple[list[ContactOutcome], list[tuple[float, float]], FloatArray]:
+        """Both contacts solved once with the coupling terms ``cpl`` (:meth:`_coupled`);
+        returns the outcomes, the creepages and the step's increments of the relative motion
+        (rail, x/y)."""
         p = self.p
         rails = p.case.rails
-        Cw, Ct, Fp, Np, du_w = p._Cw, pred["Ct"], pred["Fp"], pred["Np"], pred["du_w"]
+        Cw, Ct, Fp, Np, du_w = p._Cw, pred["Ct"], cpl["F"], cpl["Np"], cpl["du_w"]
+        psid_pred = cpl["psid_pred"]
         h, dt, dx = p.rail_head_height_m, p.dt_s, p.dx_m
         want = self.want_wear and k > self.rec_start
-        t0 = time.perf_counter()
+        inc = np.zeros((2, 2))
+        hist = self.slip_history
         outs: list[ContactOutcome] = []
         creep: list[tuple[float, float]] = []
         for r in (0, 1):
             i = WHEEL_OF_RAIL[r]
             zi = 3 * i + 2
             cross = Cw[zi] @ Fp - Cw[zi, zi] * Fp[zi] + Ct[r] @ Np - Ct[r, r] * Np[r]
-            du_rail = h * 0.5 * dt * (self.psid[r] + pred["psid_pred"][r])
-            cx = rails.mean_creepage_x[r] + (du_w[3 * i] - du_rail) / dx
-            cy = rails.mean_creepage_y[r] + du_w[3 * i + 1] / dx
+            du_rail = h * 0.5 * dt * (self.psid[r] + psid_pred[r])
+            inc[r] = (du_w[3 * i] - du_rail, du_w[3 * i + 1])
+            # the rigid slip of the relative motion by the transport's own difference
+            slip = self.beta[0] * inc[r] + np.einsum("l,lc->c", self.beta[1:], hist[:, r])
+            cx = rails.mean_creepage_x[r] + slip[0] / dx
+            cy = rails.mean_creepage_y[r] + slip[1] / dx
             try:
                 o = p.wheels[r].step(
                     ic,
@@ -615,8 +709,7 @@ class _ReferenceLoop:
                 raise _at_step(exc, k, x_c, r) from None
             outs.append(o)
             creep.append((cx, cy))
-        self.times["contact"] += time.perf_counter() - t0
-        return outs, creep
+        return outs, creep, inc
 
     def _correct(
         self, pred: dict[str, Any], outs: list[ContactOutcome]

@@ -10,9 +10,10 @@ quantities complex amplitudes of e^{ikx} along the rail (x = Vt the contact's po
 * the normal contact (eq S13): the approach δ_r = −u_z,r − w_r equals C_N ΔN_r + C_r r̂_r,
   i.e. ΔN_r = k_N (δ_r + f r̂_r) with k_N = 1/C_N and the contact filter f = −C_r;
 * the creepages (eq S14), formed as the time domain forms them over a step of length l:
-  ξ_r = D u_x,r + A (c_x,r − h ψ̇_r)/V, η_r = D u_y,r + A c_y,r/V, with D = (1 − e^{−ikl})/l and
-  A = (1 + e^{−ikl})/2 (continuous time: D = ik, A = 1), the structures at the trapezoidal
-  rule's s (eq S10);
+  ξ_r = D u_x,r + A (c_x,r − h ψ̇_r)/V, η_r = D u_y,r + A c_y,r/V, with D = B (1 − z)/l and
+  A = B (1 + z)/2, z = e^{−ikl}, B = Σᵢ βᵢ z^{i−1} the weights of the step's increments in the
+  rigid slip (the contact scheme's difference, :func:`railcorr.contact.schemes.increment_weights`;
+  continuous time: D = ik, A = 1), the structures at the trapezoidal rule's s (eq S10);
 * the tangential contact and the wear (eqs S11, S12), measured on railcorr's own transient
   contact (:mod:`railcorr.screening.contact`);
 * per passage W = ŵ/r̂ and γ = ln|1 − W| (eq S1, Hempelmann & Knothe 1996), the wear phase
@@ -34,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from railcorr.case import Case
+from railcorr.contact.schemes import increment_weights
 from railcorr.errors import ConfigError
 from railcorr.interaction.contacts import HertzFastsimWheel, KalkerWheel
 from railcorr.interaction.vehicle import (
@@ -518,8 +520,10 @@ class Screen:
             l = c.step_m
             dt: float | None = l / V
             z = np.exp(-1j * k * l)
-            Dop: ComplexArray = np.asarray((1.0 - z) / l)  # eq S14: the step's difference
-            Aop: ComplexArray = np.asarray(0.5 * (1.0 + z))  # the step's mean of a velocity
+            # the increments' weights, the transport's own difference (increment_weights)
+            B = sum(b * z**i for i, b in enumerate(increment_weights(c.contact.scheme)))
+            Dop: ComplexArray = np.asarray(B * (1.0 - z) / l)  # eq S14: the step's difference
+            Aop: ComplexArray = np.asarray(B * 0.5 * (1.0 + z))  # the step's mean of a velocity
         else:
             dt = None
             Dop = np.asarray(1j * k, dtype=complex)

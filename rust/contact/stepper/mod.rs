@@ -138,6 +138,18 @@ struct Level {
     segs: Segments,
 }
 
+/// What the next step reads of the earlier ones: their tractions and displacements (the
+/// transport of eq 8) and the quasi-steady warm start. Taken before a step and put back with
+/// [`Stepper::restore`], it lets the same step be solved again with other inputs (the
+/// vehicle–track step's implicit coupling); the sets and factors are only warm starts and stay.
+#[derive(Debug, Clone)]
+pub struct StepperHistory {
+    levels: Vec<Level>,
+    grid_levels: Vec<krylov::GridLevel>,
+    steady_tx: Vec<f64>,
+    steady_ty: Vec<f64>,
+}
+
 /// The state carried from one transient step to the next.
 #[derive(Debug, Clone)]
 pub struct Stepper {
@@ -259,6 +271,35 @@ impl Stepper {
     /// Transient or quasi-steady steps.
     pub fn rolling(&self) -> RollingMode {
         self.rolling
+    }
+
+    /// The history the next step will read ([`StepperHistory`]).
+    pub fn history(&self) -> StepperHistory {
+        StepperHistory {
+            levels: self.levels.clone(),
+            grid_levels: self.grid_levels.clone(),
+            steady_tx: self.steady_tx.clone(),
+            steady_ty: self.steady_ty.clone(),
+        }
+    }
+
+    /// Back to the history `h` taken from this stepper: the next step is solved as if the
+    /// steps after `h` had not been taken (to the tolerance: the warm starts are kept).
+    pub fn restore(&mut self, h: &StepperHistory) -> Result<()> {
+        if h.levels.iter().any(|l| l.tx.len() != self.n)
+            || h.grid_levels.len() > self.scheme.order()
+            || h.levels.len() > self.scheme.order()
+        {
+            return Err(KernelError::config(
+                "history",
+                "taken from a stepper of another size or scheme",
+            ));
+        }
+        self.levels.clone_from(&h.levels);
+        self.grid_levels.clone_from(&h.grid_levels);
+        self.steady_tx.clone_from(&h.steady_tx);
+        self.steady_ty.clone_from(&h.steady_ty);
+        Ok(())
     }
 
     /// Back to rest: zero tractions, no warm start (the factors are dropped; counters and the

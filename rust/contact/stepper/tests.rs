@@ -776,3 +776,106 @@ fn the_rolling_mode_is_parsed_by_name() {
     assert_eq!(e.field(), Some("rolling"));
     assert!(e.to_string().contains("quasi"));
 }
+
+#[test]
+fn a_step_retaken_from_its_history_equals_the_step_taken_once() {
+    // Two steppers over the corrugated rail: one steps straight on; the other solves each
+    // step first with other creepages and load, restores the history taken before it, and
+    // solves it again with the right ones. They must agree to the tolerance at every step
+    // (the history carries what the transport reads; the sets are only warm starts), in
+    // each mode and rolling; and a wrong retake must change the result (the test can fail).
+    let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    let tol = 1e-9;
+    for (mode, rolling) in [
+        (StepperMode::ActiveSet, RollingMode::Transient),
+        (StepperMode::Krylov, RollingMode::Transient),
+        (StepperMode::ActiveSet, RollingMode::Steady),
+    ] {
+        let mut a = Stepper::with_mode(&k, Scheme::Bdf3, mode).with_rolling(rolling);
+        let mut b = Stepper::with_mode(&k, Scheme::Bdf3, mode).with_rolling(rolling);
+        let wrong = Rolling {
+            creep_x: -0.001,
+            creep_y: 0.0004,
+            ..paper_rolling()
+        };
+        let mut worst = 0.0f64;
+        for s in 1..=20 {
+            let h = h_at(&k, s as f64 * k.mesh.l, 10e-6);
+            let (_, ta) = a
+                .step(
+                    &k,
+                    &h,
+                    NormalLoad::Force(100e3),
+                    &paper_rolling(),
+                    tol,
+                    20_000,
+                    false,
+                )
+                .unwrap();
+            let before = b.history();
+            let (_, tw) = b
+                .step(&k, &h, NormalLoad::Force(80e3), &wrong, tol, 20_000, false)
+                .unwrap();
+            assert!((tw.force_x - ta.force_x).abs() > 100.0, "the trial differs");
+            b.restore(&before).unwrap();
+            let (_, tb) = b
+                .step(
+                    &k,
+                    &h,
+                    NormalLoad::Force(100e3),
+                    &paper_rolling(),
+                    tol,
+                    20_000,
+                    false,
+                )
+                .unwrap();
+            let g = ta
+                .tx
+                .iter()
+                .chain(&ta.ty)
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            for q in 0..k.mesh.n() {
+                worst = worst.max((ta.tx[q] - tb.tx[q]).abs().max((ta.ty[q] - tb.ty[q]).abs()));
+            }
+            assert!(
+                worst < 1e-6 * g,
+                "{mode:?} {rolling:?} step {s}: {worst:e} of {g:e}"
+            );
+        }
+        // without the restore, the trial's tractions would be carried into the next step
+        let h = h_at(&k, 21.0 * k.mesh.l, 10e-6);
+        let before = b.history();
+        let mut c = b.clone();
+        c.step(&k, &h, NormalLoad::Force(80e3), &wrong, tol, 20_000, false)
+            .unwrap();
+        let (_, tc) = c
+            .step(
+                &k,
+                &h,
+                NormalLoad::Force(100e3),
+                &paper_rolling(),
+                tol,
+                20_000,
+                false,
+            )
+            .unwrap();
+        b.restore(&before).unwrap();
+        let (_, tb) = b
+            .step(
+                &k,
+                &h,
+                NormalLoad::Force(100e3),
+                &paper_rolling(),
+                tol,
+                20_000,
+                false,
+            )
+            .unwrap();
+        if rolling == RollingMode::Transient {
+            assert!(
+                (tc.force_x - tb.force_x).abs() > 10.0,
+                "{mode:?}: the history matters"
+            );
+        }
+    }
+}
