@@ -150,7 +150,7 @@ class RunSettings(Section):
     stands for (N_u of eq 20's update z_n = z_{n−1} − N_u Δz); ``coupling``: "explicit" takes
     the other forces of a step (the tangential ones, the other wheel's) from the last steps,
     "implicit" iterates the step until every contact force agrees with the structures' response
-    to it (low speeds), "auto" the implicit step where the explicit one would ring
+    to it (low speeds), "auto" the implicit step above an explicit loop gain of 1
     (docs/interaction.md, "Low speeds").
     """
 
