@@ -233,8 +233,15 @@ def test_any_damaged_checkpoint_is_a_named_error(
     out = tmp_path_factory.mktemp("ck") / "r.nc"
     ckpt = checkpoint_path(out)
     if header == "GOOD":  # a header of this case: then the arrays' shapes are wrong
+        from railcorr import __version__
+
         header = json.dumps(
-            {"format": CHECKPOINT_FORMAT, "passages": 0, "identity_sha256": _identity(case)}
+            {
+                "format": CHECKPOINT_FORMAT,
+                "railcorr_version": __version__,
+                "passages": 0,
+                "identity_sha256": _identity(case),
+            }
         )
     buf = io.BytesIO()
     np.savez(

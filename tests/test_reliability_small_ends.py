@@ -110,3 +110,56 @@ def test_a_passage_of_years_names_what_makes_it_long(
     with pytest.raises(ConfigError, match=advice) as e:
         Case.from_dict(doc)
     assert e.value.field == field
+
+
+def test_work_of_another_railcorr_version_is_not_continued_or_reused(tmp_path: Path) -> None:
+    """A checkpoint, or a sweep's finished point, written by another railcorr version is refused
+    by name with both versions (0.2.0 changed the rigid slip: the results of two versions must
+    not mix); the same files of this version resume."""
+    import io
+    import json
+
+    import h5netcdf
+    import numpy as np
+
+    from railcorr import __version__
+    from railcorr.growth import checkpoint_path
+    from railcorr.sweep import run_points
+
+    (tmp_path / "c.toml").write_text(SMALL + "passages = 2\n", encoding="utf-8")
+    case = Case.from_toml(tmp_path / "c.toml")
+    out = tmp_path / "r.nc"
+    ckpt = checkpoint_path(out)
+
+    def stop(j: int, ic: int, outs: Any) -> None:
+        if ckpt.exists():  # the first passage is checkpointed: kill the second
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_growth(case, out, _on_step=stop)
+    good = ckpt.read_bytes()
+    arrays = dict(np.load(io.BytesIO(good)))
+    header = json.loads(str(arrays["header_json"]))
+    assert header["railcorr_version"] == __version__
+    for written in ("0.1.0", None):
+        h = dict(header)
+        if written is None:
+            del h["railcorr_version"]  # a checkpoint of before 0.2.0 has none
+        else:
+            h["railcorr_version"] = written
+        buf = io.BytesIO()
+        np.savez(buf, **{**arrays, "header_json": np.array(json.dumps(h))})
+        ckpt.write_bytes(buf.getvalue())
+        with pytest.raises(ConfigError, match=f"this is railcorr {__version__}") as e:
+            run_growth(case, out, resume=True)
+        assert e.value.field == str(ckpt)
+        assert (written or "before 0.2.0") in str(e.value)
+    ckpt.write_bytes(good)
+    assert run_growth(case, out, resume=True).wear.shape[0] == 2
+
+    one = [("p", case)]
+    run_points(one, tmp_path / "pts", None)
+    with h5netcdf.File(tmp_path / "pts" / "p.nc", "r+") as f:
+        f.attrs["railcorr_version"] = "0.1.0"
+    with pytest.raises(ConfigError, match=r"point 'p' was written by railcorr 0\.1\.0"):
+        run_points(one, tmp_path / "pts", None, resume=True)

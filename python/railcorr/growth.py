@@ -85,8 +85,11 @@ class GrowthState:
     def save(self, path: Path) -> None:
         buf = io.BytesIO()
         n = self.passages
+        from railcorr import __version__
+
         header = {
             "format": CHECKPOINT_FORMAT,
+            "railcorr_version": __version__,
             "passages": n,
             "wall_time_s": self.wall_time_s,
             "identity_sha256": self.identity,
@@ -117,6 +120,7 @@ class GrowthState:
                 header = json.loads(str(f["header_json"]))
                 if not isinstance(header, dict) or header.get("format") != CHECKPOINT_FORMAT:
                     raise ConfigError(str(path), f"not a railcorr checkpoint ({header!r})")
+                check_same_version(path, header.get("railcorr_version"), "the checkpoint")
                 toml = str(f["case_toml"])
                 n = int(header["passages"])
                 st = cls(
@@ -424,6 +428,8 @@ class GrowthResult:
     normal_force_ratio: FloatArray
     longitudinal_force_ratio: FloatArray
     wheelset_lines: tuple[tuple[str, float], ...] = ()
+    #: The railcorr version that computed it (a loaded file's; None: this process's).
+    railcorr_version: str | None = None
 
     @classmethod
     def from_state(
@@ -688,7 +694,29 @@ class GrowthResult:
             normal_force_ratio=ds["normal_force_ratio_N_m"].values,
             longitudinal_force_ratio=ds["longitudinal_force_ratio_N_m"].values,
             wheelset_lines=lines,
+            railcorr_version=str(a.get("railcorr_version", "")) or None,
         )
 
 
-__all__ = ["GrowthResult", "GrowthState", "PassageResult", "checkpoint_path", "run_growth"]
+def check_same_version(path: str | Path, written_by: str | None, what: str) -> None:
+    """Refuse to continue or reuse work of another railcorr version: its passages (or points)
+    and this version's would come from different models (e.g. 0.2.0's rigid slip)."""
+    from railcorr import __version__
+
+    if written_by != __version__:
+        raise ConfigError(
+            str(path),
+            f"{what} was written by railcorr {written_by or '(before 0.2.0)'}, this is "
+            f"railcorr {__version__}: results of two versions would be mixed; start it again "
+            "(another output, or delete the old files) or finish it with that version",
+        )
+
+
+__all__ = [
+    "GrowthResult",
+    "GrowthState",
+    "PassageResult",
+    "check_same_version",
+    "checkpoint_path",
+    "run_growth",
+]

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from railcorr._io import write_atomic
 from railcorr.case import Case
 from railcorr.errors import ConfigError
-from railcorr.growth import GrowthResult, GrowthState, checkpoint_path
+from railcorr.growth import GrowthResult, GrowthState, check_same_version, checkpoint_path
 from railcorr.sweep.worker import PointReport, PointTask, run_point, running_marker
 
 FloatArray = NDArray[np.float64]
@@ -140,6 +140,7 @@ def _reuse(name: str, case: Case, run_file: Path) -> PointOutcome | None:
         )
         run_file.unlink(missing_ok=True)
         return None
+    check_same_version(run_file, res.railcorr_version, f"point {name!r}")
     if not _same_case(res.case, case):
         raise ConfigError(
             str(run_file),
