@@ -491,7 +491,8 @@ impl Core {
             // the rail surface's longitudinal motion h ψ over the step
             let du_rail = h * 0.5 * dt * (s.psid[r] + psid_pred[r]);
             let inc = [du_w[3 * i] - du_rail, du_w[3 * i + 1]];
-            // the rigid slip by the transport's own difference of the relative motion
+            // eq 9: the rigid shift W = Δx ξ, the structures' part of ξ by the transport's own
+            // difference of their relative motion, as u − u' in eq 8
             let beta = &s.slip_weights;
             let mut slip = [beta[0] * inc[0], beta[0] * inc[1]];
             for (lag, b) in beta.iter().enumerate().skip(1) {

@@ -690,7 +690,8 @@ class _ReferenceLoop:
             cross = Cw[zi] @ Fp - Cw[zi, zi] * Fp[zi] + Ct[r] @ Np - Ct[r, r] * Np[r]
             du_rail = h * 0.5 * dt * (self.psid[r] + psid_pred[r])
             inc[r] = (du_w[3 * i] - du_rail, du_w[3 * i + 1])
-            # the rigid slip of the relative motion by the transport's own difference
+            # eq 9: the rigid shift W = Δx ξ, the structures' part of ξ by the transport's own
+            # difference of their relative motion (increment_weights), as u − u' in eq 8
             slip = self.beta[0] * inc[r] + np.einsum("l,lc->c", self.beta[1:], hist[:, r])
             cx = rails.mean_creepage_x[r] + slip[0] / dx
             cy = rails.mean_creepage_y[r] + slip[1] / dx
