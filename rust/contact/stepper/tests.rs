@@ -786,6 +786,20 @@ fn a_step_retaken_from_its_history_equals_the_step_taken_once() {
     // each mode and rolling; and a wrong retake must change the result (the test can fail).
     let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
     let tol = 1e-9;
+    // the step as it should be taken: the paper's rolling at 100 kN
+    let right = |st: &mut Stepper, h: &[f64]| {
+        st.step(
+            &k,
+            h,
+            NormalLoad::Force(100e3),
+            &paper_rolling(),
+            tol,
+            20_000,
+            false,
+        )
+        .unwrap()
+        .1
+    };
     for (mode, rolling) in [
         (StepperMode::ActiveSet, RollingMode::Transient),
         (StepperMode::Krylov, RollingMode::Transient),
@@ -801,34 +815,14 @@ fn a_step_retaken_from_its_history_equals_the_step_taken_once() {
         let mut worst = 0.0f64;
         for s in 1..=20 {
             let h = h_at(&k, s as f64 * k.mesh.l, 10e-6);
-            let (_, ta) = a
-                .step(
-                    &k,
-                    &h,
-                    NormalLoad::Force(100e3),
-                    &paper_rolling(),
-                    tol,
-                    20_000,
-                    false,
-                )
-                .unwrap();
+            let ta = right(&mut a, &h);
             let before = b.history();
             let (_, tw) = b
                 .step(&k, &h, NormalLoad::Force(80e3), &wrong, tol, 20_000, false)
                 .unwrap();
             assert!((tw.force_x - ta.force_x).abs() > 100.0, "the trial differs");
             b.restore(&before).unwrap();
-            let (_, tb) = b
-                .step(
-                    &k,
-                    &h,
-                    NormalLoad::Force(100e3),
-                    &paper_rolling(),
-                    tol,
-                    20_000,
-                    false,
-                )
-                .unwrap();
+            let tb = right(&mut b, &h);
             let g = ta
                 .tx
                 .iter()
@@ -848,29 +842,9 @@ fn a_step_retaken_from_its_history_equals_the_step_taken_once() {
         let mut c = b.clone();
         c.step(&k, &h, NormalLoad::Force(80e3), &wrong, tol, 20_000, false)
             .unwrap();
-        let (_, tc) = c
-            .step(
-                &k,
-                &h,
-                NormalLoad::Force(100e3),
-                &paper_rolling(),
-                tol,
-                20_000,
-                false,
-            )
-            .unwrap();
+        let tc = right(&mut c, &h);
         b.restore(&before).unwrap();
-        let (_, tb) = b
-            .step(
-                &k,
-                &h,
-                NormalLoad::Force(100e3),
-                &paper_rolling(),
-                tol,
-                20_000,
-                false,
-            )
-            .unwrap();
+        let tb = right(&mut b, &h);
         if rolling == RollingMode::Transient {
             assert!(
                 (tc.force_x - tb.force_x).abs() > 10.0,
