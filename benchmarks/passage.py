@@ -11,6 +11,7 @@ cost of the two-thread hand-off); ``--python-steps`` sets the run-in + lap of th
 reference, measured on a shortened run.
 
 Run: OPENBLAS_NUM_THREADS=1 python benchmarks/passage.py [--model kalker|hertz-fastsim]
+[--set contact.element_size_m=0.0005 --set track.n_bays=10 ...]
 """
 
 from __future__ import annotations
@@ -20,9 +21,13 @@ import math
 import os
 import platform
 import time
+import tomllib
 from datetime import UTC, datetime
 from typing import Any
 
+import numpy as np
+
+from railcorr import _core
 from railcorr.case import Case
 from railcorr.interaction import Passage, PassageResult, initial_surfaces
 
@@ -62,8 +67,32 @@ def main() -> None:
         choices=("1", "2", "both"),
         help="the compiled loop on one thread, two, or both in turn",
     )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a case setting by its dotted TOML key, e.g. contact.element_size_m=0.0005 "
+        "(the value read as TOML); repeatable",
+    )
+    ap.add_argument(
+        "--compare-mode",
+        choices=("active-set", "krylov"),
+        help="also run the compiled loop with the Kalker wheels' steppers forced to this mode "
+        "and print the largest difference of each recorded history from the default run "
+        "(relative to the history's largest value)",
+    )
     args = ap.parse_args()
     doc: dict[str, Any] = {"contact": {"model": args.model}}
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--set {item!r}: expected KEY=VALUE")
+        *tables, name = key.split(".")
+        node = doc
+        for tab in tables:
+            node = node.setdefault(tab, {})
+        node[name] = tomllib.loads(f"v = {value}")["v"]
     case = Case.from_dict(doc)
     print(f"railcorr passage benchmark — {datetime.now(UTC):%Y-%m-%d %H:%M} UTC")
     print(
@@ -85,6 +114,25 @@ def main() -> None:
         for threads in {"1": (False,), "2": (True,), "both": (False, True)}[args.threads]:
             res = passage.run(surfaces, engine="compiled", threads=threads)
             print(_line(f"compiled, {'2 threads' if threads else '1 thread'}", res, steps))
+    if args.compare_mode:
+        ref = passage.run(surfaces, engine="compiled", threads=False)
+        print(_line("compiled, default mode", ref, steps))
+        for wheel in passage.wheels:
+            roll = wheel.rolling  # type: ignore[attr-defined]
+            roll._stepper = _core.TransientStepper(
+                roll.mesh.kernel, scheme=roll.scheme, rolling=roll.rolling, mode=args.compare_mode
+            )
+        forced = passage.run(surfaces, engine="compiled", threads=False)
+        print(_line(f"compiled, {args.compare_mode} forced", forced, steps))
+        for name in ref.data:
+            scale = float(np.max(np.abs(ref.data[name]))) or 1.0
+            diff = float(np.max(np.abs(ref.data[name] - forced.data[name]))) / scale
+            print(f"  {name}: largest difference {diff:.2e} of its largest value")
+        if ref.wear_depth_m is not None and forced.wear_depth_m is not None:
+            wear = float(np.max(np.abs(ref.wear_depth_m - forced.wear_depth_m)))
+            print(
+                f"  wear_depth_m: {wear / float(np.max(ref.wear_depth_m)):.2e} of its largest value"
+            )
     if args.python_run_m > 0:
         doc["run"] = {"run_in_m": args.python_run_m}
         short = Passage(Case.from_dict(doc), wheelset=passage.built_wheelset)

@@ -6,7 +6,11 @@
 //! `cargo run --release --example profile_stepper [l_mm=1.0] [steps=400] [tol=1e-6] [amp_um=10]
 //! [scheme=bdf3]`
 //! e.g. under `perf record` (amp_um = 0 gives the smooth rail: the same problem every step).
+//! `RC_MODE=active|krylov` forces the stepper's mode (default: the one `Stepper::with_scheme`
+//! chooses by the area's size); the mean step time is printed beside the median, since a
+//! passage pays the mean.
 use railcorr::contact::Scheme;
+use railcorr::contact::StepperMode;
 use railcorr::{Kernel, NormalLoad, Rolling, Stepper};
 use std::time::Instant;
 
@@ -27,6 +31,12 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(3);
+    let mode = match std::env::var("RC_MODE").as_deref() {
+        Ok("active") => Some(StepperMode::ActiveSet),
+        Ok("krylov") => Some(StepperMode::Krylov),
+        Ok(other) => panic!("RC_MODE = {other:?}: allowed are active, krylov"),
+        Err(_) => None,
+    };
     let k = Kernel::new(l, 12e-3, 9e-3, 210e9, 0.3).unwrap();
     let roll = Rolling {
         creep_x: 0.002,
@@ -51,9 +61,13 @@ fn main() {
         .map(|s| h_at(s as f64 * l))
         .collect();
     let mut best = (f64::INFINITY, 0.0, 0.0);
+    let mut best_mean = f64::INFINITY;
     let mut per_step = (0.0, 0.0, 0.0);
     for _ in 0..reps.max(1) {
-        let mut stp = Stepper::with_scheme(&k, scheme);
+        let mut stp = match mode {
+            Some(md) => Stepper::with_mode(&k, scheme, md),
+            None => Stepper::with_scheme(&k, scheme),
+        };
         for s in 1..=warm {
             let h = h_at(s as f64 * l);
             stp.step(&k, &h, NormalLoad::Force(100e3), &roll, tol, 5000, false)
@@ -70,6 +84,7 @@ fn main() {
             tt.push(stp.stats.last_tangential_s * 1e3);
         }
         let st = stp.stats;
+        best_mean = best_mean.min(ts.iter().sum::<f64>() / ts.len() as f64);
         let med = (median(&mut ts), median(&mut tn), median(&mut tt));
         if med.0 < best.0 {
             best = med;
@@ -83,13 +98,14 @@ fn main() {
         assert_eq!(st.normal_fallbacks + st.tangential_fallbacks, 0);
     }
     println!(
-        "N {} step_ms {:.4} normal_ms {:.4} tang_ms {:.4} normal_passes {:.2} tang_passes {:.2} updates/step {:.2}",
+        "N {} step_ms {:.4} normal_ms {:.4} tang_ms {:.4} normal_passes {:.2} tang_passes {:.2} updates/step {:.2} mean_ms {:.4}",
         k.mesh().n(),
         best.0,
         best.1,
         best.2,
         per_step.0,
         per_step.1,
-        per_step.2
+        per_step.2,
+        best_mean
     );
 }

@@ -227,8 +227,23 @@ class TransientStepper:
     """
 
     def __new__(
-        cls, kernel: ContactKernel, *, scheme: str = "bdf3", rolling: str = "transient"
+        cls,
+        kernel: ContactKernel,
+        *,
+        scheme: str = "bdf3",
+        rolling: str = "transient",
+        mode: str = "auto",
     ) -> Self: ...
+    @property
+    def mode(self) -> str:
+        """How the next step is solved: "active-set" (updated Cholesky factors) or "krylov"
+        (conjugate gradients on FFT products). ``mode="auto"`` chooses by the area's size:
+        active sets below 1000 nodes; from 1000 to 3000 Krylov from rest and active sets once
+        warm (after ``handover_steps``); Krylov above."""
+    @property
+    def handover_steps(self) -> int | None:
+        """Steps from rest after which the stepper hands over from Krylov mode to active sets
+        (None: its mode stays)."""
     @property
     def scheme(self) -> str:
         """The transport scheme of the local shift: "bdf3", "bdf2" or "paper" (its order ramps

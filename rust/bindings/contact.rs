@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use super::arrays::{count, direction, pair, slice, slice_opt};
 use crate::contact::{
     normal, tangential, wear, Kernel, NormalLoad, NormalResult, Rolling, RollingMode, Scheme,
-    Stepper, StepperHistory, TangentialResult,
+    Stepper, StepperHistory, StepperMode, TangentialResult,
 };
 use crate::error::{KernelError, Result};
 
@@ -380,12 +380,25 @@ pub struct TransientStepper {
 #[pymethods]
 impl TransientStepper {
     #[new]
-    #[pyo3(signature = (kernel, *, scheme="bdf3", rolling="transient"))]
-    fn new(kernel: PyRef<'_, ContactKernel>, scheme: &str, rolling: &str) -> PyResult<Self> {
+    #[pyo3(signature = (kernel, *, scheme="bdf3", rolling="transient", mode="auto"))]
+    fn new(
+        kernel: PyRef<'_, ContactKernel>,
+        scheme: &str,
+        rolling: &str,
+        mode: &str,
+    ) -> PyResult<Self> {
         let scheme = Scheme::parse(scheme)?;
         let rolling = RollingMode::parse(rolling)?;
+        let mode = match mode {
+            "auto" => None,
+            other => Some(StepperMode::parse(other)?),
+        };
         let k = kernel.kernel.clone();
-        let stepper = Stepper::with_scheme(&k, scheme).with_rolling(rolling);
+        let stepper = match mode {
+            None => Stepper::with_scheme(&k, scheme),
+            Some(m) => Stepper::with_mode(&k, scheme, m),
+        }
+        .with_rolling(rolling);
         Ok(TransientStepper {
             kernel: k,
             stepper,
@@ -403,6 +416,19 @@ impl TransientStepper {
     #[getter]
     fn rolling(&self) -> &'static str {
         self.stepper.rolling().name()
+    }
+
+    /// How the next step is solved: "active-set" or "krylov".
+    #[getter]
+    fn mode(&self) -> &'static str {
+        self.stepper.mode().name()
+    }
+
+    /// Steps from rest after which the stepper hands over from Krylov mode to active sets
+    /// (None: its mode stays).
+    #[getter]
+    fn handover_steps(&self) -> Option<usize> {
+        self.stepper.handover_steps()
     }
 
     /// One step: normal problem for `h` and the load, then the transient tangential problem.

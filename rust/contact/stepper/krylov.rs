@@ -3,7 +3,8 @@
 //! FFT products and warm-started from the last step. The displacements D p of the last steps
 //! stay on the FFT grid, where the transport of the next steps reads them ahead of each node
 //! (eq 8): the history costs no product.
-use super::Stepper;
+use super::{Level, Stepper, StepperMode};
+use crate::contact::influence::Segments;
 use crate::contact::normal::{solve_normal_with, NormalLoad, NormalResult};
 use crate::contact::tangential::{
     assemble, finish_krylov, solve_transient, transient_cg, validate, ProductKind, Rolling,
@@ -167,5 +168,56 @@ impl Stepper {
             nr.gap = Vec::new();
         }
         Ok(nr)
+    }
+
+    /// From Krylov mode to active sets, warm: the transport's levels read off the grid, and
+    /// the slip set and directions from the last tractions (slip where a traction is on its
+    /// bound μ p_z); the stick set and both factors are then built by the next step's
+    /// active-set passes (a cold normal solve and one stick factorisation).
+    pub(super) fn hand_over_to_active_sets(&mut self, k: &Kernel, friction: f64) {
+        self.mode = StepperMode::ActiveSet;
+        self.levels_from_grid(k);
+        if let Some(last) = self.grid_levels.first() {
+            for q in 0..self.n {
+                let g = friction * self.pressure[q];
+                let m = last.tx[q].hypot(last.ty[q]);
+                (self.dir_x[q], self.dir_y[q]) = if g > 0.0 && m >= g * (1.0 - 1e-9) {
+                    (last.tx[q] / m, last.ty[q] / m)
+                } else {
+                    (0.0, 0.0)
+                };
+            }
+        }
+        self.grid_levels.clear();
+    }
+
+    /// The active-set mode's levels from the Krylov mode's: tractions, and D p at every node
+    /// (the grid holds it everywhere, so each node counts as read).
+    pub(super) fn levels_from_grid(&mut self, k: &Kernel) {
+        let n = self.n;
+        self.levels = self
+            .grid_levels
+            .iter()
+            .map(|lv| {
+                let known = !lv.u[0].is_empty();
+                let at = |c: usize| -> Vec<f64> {
+                    if known {
+                        (0..n).map(|q| lv.u[c][k.fft.pos(q)]).collect()
+                    } else {
+                        vec![0.0; n]
+                    }
+                };
+                let nonzero: Vec<bool> =
+                    (0..n).map(|q| lv.tx[q] != 0.0 || lv.ty[q] != 0.0).collect();
+                Level {
+                    tx: lv.tx.clone(),
+                    ty: lv.ty.clone(),
+                    ux: at(0),
+                    uy: at(1),
+                    contact: vec![known; n],
+                    segs: Segments::from_mask(&k.mesh, &nonzero),
+                }
+            })
+            .collect();
     }
 }

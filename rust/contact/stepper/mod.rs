@@ -68,6 +68,27 @@ pub enum StepperMode {
     Krylov,
 }
 
+impl StepperMode {
+    /// The mode by name ("active-set" or "krylov").
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "active-set" => Ok(StepperMode::ActiveSet),
+            "krylov" => Ok(StepperMode::Krylov),
+            other => Err(KernelError::config(
+                "mode",
+                format!("expected \"auto\", \"active-set\" or \"krylov\", got {other:?}"),
+            )),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            StepperMode::ActiveSet => "active-set",
+            StepperMode::Krylov => "krylov",
+        }
+    }
+}
+
 /// The tangential problem of each step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum RollingMode {
@@ -100,9 +121,22 @@ impl RollingMode {
     }
 }
 
-/// From this many nodes on, [`Stepper::with_scheme`] steps in [`StepperMode::Krylov`] (the
-/// crossover measured in docs/benchmarks.md, "CONTACT-class solvers").
+/// From this many nodes on, [`Stepper::with_scheme`] starts from rest in
+/// [`StepperMode::Krylov`] (the crossover of the start-up from rest measured in
+/// docs/benchmarks.md, "CONTACT-class solvers").
 pub const KRYLOV_MIN_NODES: usize = 1000;
+
+/// Below this many nodes a [`Stepper::with_scheme`] that started in Krylov mode hands over to
+/// active sets once warm ([`HANDOVER_HALF_LENGTHS`]): rolling on, with sets that change by a
+/// few nodes a step, the active sets win on a corrugated rail (2.5× at 1453 nodes, 3× at
+/// 2291, 1.2× at 3007) and stay within 20 % on a smooth one at 2709 (docs/benchmarks.md,
+/// "The warm step at fine meshes").
+pub const ACTIVE_WARM_MAX_NODES: usize = 3000;
+
+/// Rolled distance from rest, in half-lengths of the potential area, after which such a
+/// stepper hands over: the start-up's transient has then crossed the area one and a half
+/// times and the sets change slowly.
+pub const HANDOVER_HALF_LENGTHS: f64 = 3.0;
 
 /// Passes of an active-set loop before the step falls back to the iterative solver.
 pub const MAX_OUTER: usize = 40;
@@ -148,6 +182,8 @@ pub struct StepperHistory {
     grid_levels: Vec<krylov::GridLevel>,
     steady_tx: Vec<f64>,
     steady_ty: Vec<f64>,
+    /// (when a Krylov-mode stepper hands over to active sets)
+    steps_from_rest: usize,
 }
 
 /// The state carried from one transient step to the next.
@@ -202,6 +238,10 @@ pub struct Stepper {
     sweep_order: Vec<usize>,
     /// Active-set or Krylov steps; in Krylov mode the last steps' tractions and displacements.
     mode: StepperMode,
+    /// Steps from rest after which Krylov mode hands over to active sets (None: the mode stays),
+    /// and the steps taken since rest.
+    handover: Option<usize>,
+    steps_from_rest: usize,
     grid_levels: Vec<krylov::GridLevel>,
     /// Products of a Krylov-mode CG before its fallback (`usize::MAX`, i.e. `max_iter`;
     /// lowered only in the tests that force fallbacks).
@@ -222,17 +262,22 @@ impl Stepper {
     }
 
     /// The same with the transport scheme `scheme` of the local shift.
-    /// The mode is chosen by the size of the area ([`KRYLOV_MIN_NODES`]).
+    /// The mode is chosen by the size of the area: active sets below [`KRYLOV_MIN_NODES`];
+    /// Krylov from rest and active sets once warm below [`ACTIVE_WARM_MAX_NODES`]; Krylov above.
     pub fn with_scheme(k: &Kernel, scheme: Scheme) -> Self {
-        let mode = if k.mesh.n() >= KRYLOV_MIN_NODES {
-            StepperMode::Krylov
-        } else {
-            StepperMode::ActiveSet
-        };
-        Self::with_mode(k, scheme, mode)
+        let n = k.mesh.n();
+        if n < KRYLOV_MIN_NODES {
+            return Self::with_mode(k, scheme, StepperMode::ActiveSet);
+        }
+        let mut s = Self::with_mode(k, scheme, StepperMode::Krylov);
+        if n < ACTIVE_WARM_MAX_NODES {
+            let m = &k.mesh;
+            s.handover = Some((HANDOVER_HALF_LENGTHS * m.half_length / m.l).ceil() as usize);
+        }
+        s
     }
 
-    /// The same in the given `mode`.
+    /// The same in the given `mode`, kept for every step.
     pub fn with_mode(k: &Kernel, scheme: Scheme, mode: StepperMode) -> Self {
         let mut s = Self::new_sized(k.mesh.n());
         s.mode = mode;
@@ -256,9 +301,22 @@ impl Stepper {
         self.scheme
     }
 
-    /// How the steps are solved.
+    /// How the next step is solved (after a handover to active sets, see
+    /// [`Stepper::with_scheme`]: [`StepperMode::ActiveSet`]).
     pub fn mode(&self) -> StepperMode {
-        self.mode
+        if self.mode == StepperMode::Krylov
+            && self.handover.is_some_and(|s| self.steps_from_rest >= s)
+        {
+            StepperMode::ActiveSet
+        } else {
+            self.mode
+        }
+    }
+
+    /// Steps from rest after which this stepper hands over from Krylov mode to active sets
+    /// (None: its mode stays).
+    pub fn handover_steps(&self) -> Option<usize> {
+        self.handover
     }
 
     /// The same stepper with each step's tangential problem posed as `rolling` (at rest).
@@ -280,6 +338,7 @@ impl Stepper {
             grid_levels: self.grid_levels.clone(),
             steady_tx: self.steady_tx.clone(),
             steady_ty: self.steady_ty.clone(),
+            steps_from_rest: self.steps_from_rest,
         }
     }
 
@@ -299,13 +358,21 @@ impl Stepper {
         self.grid_levels.clone_from(&h.grid_levels);
         self.steady_tx.clone_from(&h.steady_tx);
         self.steady_ty.clone_from(&h.steady_ty);
+        self.steps_from_rest = h.steps_from_rest;
         Ok(())
     }
 
     /// Back to rest: zero tractions, no warm start (the factors are dropped; counters and the
-    /// scheme kept). The transport's order ramps up again from the next step.
+    /// scheme kept). The transport's order ramps up again from the next step, and a stepper
+    /// that handed over to active sets starts again in Krylov mode.
     pub fn reset(&mut self) {
-        let (stats, id, scheme, mode) = (self.stats, self.kernel_id, self.scheme, self.mode);
+        let (stats, id, scheme, handover) =
+            (self.stats, self.kernel_id, self.scheme, self.handover);
+        let mode = if handover.is_some() {
+            StepperMode::Krylov
+        } else {
+            self.mode
+        };
         let rolling = self.rolling;
         let order = std::mem::take(&mut self.sweep_order);
         *self = Self::new_sized(self.n);
@@ -314,6 +381,7 @@ impl Stepper {
         self.kernel_id = id;
         self.scheme = scheme;
         self.mode = mode;
+        self.handover = handover;
         self.sweep_order = order;
     }
 
@@ -347,6 +415,8 @@ impl Stepper {
             scratch: vec![usize::MAX; n],
             sweep_order: (0..n).collect(),
             mode: StepperMode::ActiveSet,
+            handover: None,
+            steps_from_rest: 0,
             grid_levels: Vec::new(),
             max_products: usize::MAX,
             rolling: RollingMode::Transient,
@@ -389,6 +459,16 @@ impl Stepper {
         // The rolling parameters too, before the normal problem changes the state: an error must
         // leave the stepper as it was.
         validate_rolling(roll)?;
+        if self.mode() != self.mode {
+            self.hand_over_to_active_sets(k, roll.friction);
+        }
+        if self.mode == StepperMode::ActiveSet
+            && self.levels.is_empty()
+            && !self.grid_levels.is_empty()
+        {
+            // restored to a history taken before the handover
+            self.levels_from_grid(k);
+        }
         if self.rolling == RollingMode::Steady {
             return self.step_steady(k, h, load, roll, tol, max_iter, want_gap);
         }
@@ -410,6 +490,7 @@ impl Stepper {
         self.stats.normal_s += self.stats.last_normal_s;
         self.stats.tangential_s += self.stats.last_tangential_s;
         self.stats.steps += 1;
+        self.steps_from_rest += 1;
     }
 
     /// A quasi-steady step: the normal problem as in a transient step, then steady rolling

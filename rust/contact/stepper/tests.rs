@@ -657,9 +657,88 @@ fn the_mode_follows_the_size_of_the_area() {
     let small = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
     assert!(small.mesh.n() < KRYLOV_MIN_NODES);
     assert_eq!(Stepper::new(&small).mode(), StepperMode::ActiveSet);
-    let large = Kernel::new(0.4e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
-    assert!(large.mesh.n() >= KRYLOV_MIN_NODES);
+    assert_eq!(Stepper::new(&small).handover_steps(), None);
+    // mid sizes start in Krylov mode and hand over to active sets after 3 half-lengths
+    let mid = Kernel::new(0.4e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    assert!((KRYLOV_MIN_NODES..ACTIVE_WARM_MAX_NODES).contains(&mid.mesh.n()));
+    assert_eq!(Stepper::new(&mid).mode(), StepperMode::Krylov);
+    assert_eq!(Stepper::new(&mid).handover_steps(), Some(90));
+    let forced = Stepper::with_mode(&mid, Scheme::default(), StepperMode::Krylov);
+    assert_eq!(forced.handover_steps(), None);
+    let large = Kernel::new(0.3e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    assert!(large.mesh.n() >= ACTIVE_WARM_MAX_NODES);
     assert_eq!(Stepper::new(&large).mode(), StepperMode::Krylov);
+    assert_eq!(Stepper::new(&large).handover_steps(), None);
+}
+
+/// A Krylov-mode stepper that hands over to active sets after `after` steps (the handover of
+/// the mid sizes, on the small test mesh).
+fn handing_over(k: &Kernel, after: usize) -> Stepper {
+    let mut st = Stepper::with_mode(k, Scheme::Bdf3, StepperMode::Krylov);
+    st.handover = Some(after);
+    st
+}
+
+#[test]
+fn the_handover_from_krylov_to_active_sets_keeps_every_step_equal_to_the_iterative_solvers() {
+    // Over the corrugated rail, with the handover at step 8 (the transport then reads the
+    // three Krylov steps before it from the levels converted off the grid, and the slip set is
+    // seeded from their tractions): every step, before and after, equals the iterative solvers
+    // to the tolerance. A wrong conversion (a shift of one node, a sign) fails it by orders.
+    let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    let st = handing_over(&k, 8);
+    let h = |s: usize| h_at(&k, s as f64 * k.mesh.l, 10e-6);
+    let (dp, dt, mut st) = compare_with(
+        &k,
+        st,
+        20,
+        h,
+        |_| NormalLoad::Force(100e3),
+        |_| paper_rolling(),
+        1e-9,
+    );
+    assert!(dp < 2e-8 && dt < 2e-8, "dp {dp:e} dt {dt:e}");
+    assert_eq!(st.mode(), StepperMode::ActiveSet);
+    assert!(st.stats.factor_updates + st.stats.refactorisations > 0);
+    assert_eq!(st.stats.tangential_fallbacks + st.stats.normal_fallbacks, 0);
+    // back at rest it starts in Krylov mode again
+    st.reset();
+    assert_eq!(st.mode(), StepperMode::Krylov);
+}
+
+#[test]
+fn a_step_retaken_across_the_handover_equals_the_step_taken_once() {
+    // The history taken before the handover step holds only Krylov levels; restored after
+    // the trial step has handed over, the retaken step must read them as the step taken once.
+    let k = Kernel::new(1e-3, 12e-3, 9e-3, 210e9, 0.28).unwrap();
+    let tol = 1e-9;
+    let right = |st: &mut Stepper, h: &[f64]| {
+        let load = NormalLoad::Force(100e3);
+        st.step(&k, h, load, &paper_rolling(), tol, 20_000, false)
+            .unwrap()
+            .1
+    };
+    let wrong = Rolling {
+        creep_x: -0.001,
+        ..paper_rolling()
+    };
+    let (mut a, mut b) = (handing_over(&k, 6), handing_over(&k, 6));
+    for s in 1..=12 {
+        let h = h_at(&k, s as f64 * k.mesh.l, 10e-6);
+        let ta = right(&mut a, &h);
+        let before = b.history();
+        b.step(&k, &h, NormalLoad::Force(80e3), &wrong, tol, 20_000, false)
+            .unwrap();
+        b.restore(&before).unwrap();
+        let tb = right(&mut b, &h);
+        let g = ta.tx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let worst = (0..k.mesh.n()).fold(0.0f64, |m, q| {
+            m.max((ta.tx[q] - tb.tx[q]).abs().max((ta.ty[q] - tb.ty[q]).abs()))
+        });
+        assert!(worst < 1e-6 * g, "step {s}: {worst:e} of {g:e}");
+        assert_eq!(a.mode(), b.mode(), "step {s}");
+    }
+    assert_eq!(b.mode(), StepperMode::ActiveSet);
 }
 
 #[test]
