@@ -19,9 +19,11 @@ from railcorr.study.paper import (
     SCAN_RANGES_KMH,
     SIMULATIONS,
     StudyPlan,
+    dispatch_order,
     growth_speed_bands,
     paper_case,
     plan_runs,
+    relative_cost,
     run_mechanism,
     run_screen,
     run_study,
@@ -92,6 +94,32 @@ def test_a_plan_refuses_what_it_cannot_run() -> None:
         StudyPlan(scan_step_kmh=0.0)
     with pytest.raises(ConfigError, match="--seeds"):
         StudyPlan(seeds=0)
+
+
+def test_points_are_dispatched_longest_first() -> None:
+    # B-F as in Table 4: 2 passages of 36 m run-in + the 36 m lap at 1 mm = 144 000 Kalker steps
+    bf = paper_case("B-F")
+    assert relative_cost(bf) == pytest.approx(2 * 72_000)
+    fine = paper._replaced(bf, {"contact.element_size_m": 0.5e-3, "run.step_m": 0.5e-3})
+    assert relative_cost(fine) == pytest.approx(2 * 144_000 * 2.0**3.6)
+    steady = paper._replaced(bf, {"contact.rolling": "steady"})
+    assert relative_cost(steady) == pytest.approx(8 * relative_cost(bf))
+    fastsim = paper._replaced(bf, {"contact.model": "hertz-fastsim"})
+    assert relative_cost(fastsim) == pytest.approx(0.2 * relative_cost(bf))
+    runs = plan_runs(StudyPlan())
+    points = [(r.point, r.case) for r in runs if r.point == r.name]
+    order = [name for name, _ in dispatch_order(points)]
+    assert sorted(order) == sorted(name for name, _ in points)
+    # the 0.5 mm meshes, then the quasi-steady contrasts, first; FASTSIM last
+    assert {order[0], order[1]} == {
+        "sens-bf-contact.element_size_m=0.0005",
+        "sens-bb-contact.element_size_m=0.0005",
+    }
+    assert {order[2], order[3]} == {"contrast-bf-quasi-steady", "contrast-bb-quasi-steady"}
+    assert "hertz-fastsim" in order[-1]
+    # among points of equal cost the plan's order stays (the B-F scan before the B-B one)
+    scans = [n for n in order if n.startswith("scan-")]
+    assert scans == [n for n, _ in points if n.startswith("scan-")]
 
 
 def test_growth_speed_bands_end_at_the_interpolated_zero_crossings() -> None:

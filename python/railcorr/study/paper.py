@@ -233,6 +233,32 @@ def plan_runs(plan: StudyPlan) -> list[StudyRun]:
     return out
 
 
+#: Cost of a step relative to a Kalker step at 1 mm, for the dispatch order only (measured on
+#: the project's 2-core VM, docs/benchmarks.md "The paper's study"): Kalker's area has (1 mm/l)²
+#: nodes, whose step costs about (1 mm/l)^3.6 (0.75 mm ×2.8, 0.5 mm ×12); a quasi-steady step
+#: (a steady solve each step) ×8; a FASTSIM step ×0.2.
+KALKER_STEP_EXPONENT = 3.6
+QUASI_STEADY_STEP_FACTOR = 8.0
+FASTSIM_STEP_FACTOR = 0.2
+
+
+def relative_cost(case: Case) -> float:
+    """A point's estimated cost in Kalker steps at 1 mm (passages × steps × the step's factor):
+    the study dispatches its points longest first, so that no long point starts last and keeps
+    one worker busy while the others wait (longest-processing-time order)."""
+    c = case.contact
+    steps = case.run.passages * (case.run.run_in_m + case.track.length_m) / case.step_m
+    if c.model != "kalker":
+        return steps * FASTSIM_STEP_FACTOR
+    factor = (1e-3 / c.element_size_m) ** KALKER_STEP_EXPONENT
+    return steps * factor * (QUASI_STEADY_STEP_FACTOR if c.rolling == "steady" else 1.0)
+
+
+def dispatch_order(points: Sequence[tuple[str, Case]]) -> list[tuple[str, Case]]:
+    """``points`` longest first by :func:`relative_cost` (the plan's order among equals)."""
+    return sorted(points, key=lambda p: -relative_cost(p[1]))
+
+
 # ------------------------------------------------------------------ the outcome of a run
 def growth_speed_bands(
     speeds_kmh: Sequence[float], growth_rate: Sequence[float]
@@ -677,7 +703,7 @@ def run_study(
     d.mkdir(parents=True, exist_ok=True)
     runs = plan_runs(plan)
     notes: list[str] = []
-    unique = [(r.point, r.case) for r in runs if r.point == r.name]
+    unique = dispatch_order([(r.point, r.case) for r in runs if r.point == r.name])
     if collect:  # only what is finished: the others are rows "not run"
         unique = [(n, c) for n, c in unique if (d / "points" / f"{n}.nc").exists()]
     outcomes = run_points(
@@ -731,10 +757,12 @@ __all__ = [
     "StudyPlan",
     "StudyResult",
     "StudyRun",
+    "dispatch_order",
     "growth_speed_bands",
     "judge",
     "paper_case",
     "plan_runs",
+    "relative_cost",
     "run_mechanism",
     "run_screen",
     "run_study",
