@@ -80,11 +80,17 @@ def test_every_run_is_its_simulation_with_only_the_named_values_replaced() -> No
     scans = [r for r in runs if r.group == "scans" and r.simulation == "B-F"]
     lo, hi = SCAN_RANGES_KMH["B-F"]
     assert [r.case.vehicle.speed_kmh for r in scans] == [lo + i for i in range(int(hi - lo) + 1)]
-    # the scan's 142 km/h point and the ensemble's seed 1 are the simulations themselves
+    # the scans simulate one passage a speed: their crossing points are the one-passage
+    # sensitivities; the ensemble's seed 1 is the simulation itself
     by = {r.name: r for r in runs}
-    assert by["scan-bf-142kmh"].point == "sim-bf"
+    assert all(r.case.run.passages == 1 for r in runs if r.group == "scans")
+    assert by["scan-bf-142kmh"].point == "sens-bf-run.passages=1"
+    assert by["scan-bb-198kmh"].point == "sens-bb-run.passages=1"
     assert by["ens-iso198-seed1"].point == "sim-iso198"
-    assert by["scan-bb-198kmh"].point == "sim-bb"
+    # with the simulations' two passages the crossing points are the simulations
+    two = {r.name: r for r in plan_runs(StudyPlan(scan_passages=2))}
+    assert two["scan-bf-142kmh"].point == "sim-bf"
+    assert two["scan-bb-198kmh"].point == "sim-bb"
 
 
 def test_a_plan_refuses_what_it_cannot_run() -> None:
@@ -94,6 +100,8 @@ def test_a_plan_refuses_what_it_cannot_run() -> None:
         StudyPlan(scan_step_kmh=0.0)
     with pytest.raises(ConfigError, match="--seeds"):
         StudyPlan(seeds=0)
+    with pytest.raises(ConfigError, match="--scan-passages"):
+        StudyPlan(scan_passages=0)
 
 
 def test_points_are_dispatched_longest_first() -> None:

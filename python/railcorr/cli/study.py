@@ -51,6 +51,13 @@ def register(sub: Any) -> None:
         "--scan-step-kmh", type=float, default=1.0, metavar="DV", help="scan step (default 1)"
     )
     q.add_argument("--seeds", type=int, default=8, metavar="N", help="seeds per ensemble (8)")
+    q.add_argument(
+        "--scan-passages",
+        type=int,
+        default=1,
+        metavar="N",
+        help="simulated passages per scan speed (default 1: γ converged, docs/paper.md)",
+    )
     q.add_argument("--resume", action="store_true", help="rerun only missing or failed runs")
     q.add_argument(
         "--collect",
@@ -67,7 +74,12 @@ def _run(args: argparse.Namespace) -> int:
     from railcorr.study.paper import GROUPS, StudyPlan, plan_runs, run_study
 
     groups = GROUPS if args.only is None else tuple(g.strip() for g in args.only.split(","))
-    plan = StudyPlan(groups=groups, scan_step_kmh=args.scan_step_kmh, seeds=args.seeds)
+    plan = StudyPlan(
+        groups=groups,
+        scan_step_kmh=args.scan_step_kmh,
+        seeds=args.seeds,
+        scan_passages=args.scan_passages,
+    )
     runs = plan_runs(plan)
     n_points = len({r.point for r in runs})
     check_points_memory(args, [r.case for r in runs], command="railcorr study")

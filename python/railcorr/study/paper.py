@@ -101,14 +101,19 @@ def paper_case(simulation: str) -> Case:
 
 @dataclass(frozen=True)
 class StudyPlan:
-    """What the study runs: ``groups`` (of ``GROUPS``), the scans' step and the ensembles' seeds.
+    """What the study runs: ``groups`` (of ``GROUPS``), the scans' step and simulated passages,
+    and the ensembles' seeds.
 
     The defaults are the issue's study (1 km/h scans, 8 seeds); a coarser plan is the same study
-    with fewer points, and says so in its summary."""
+    with fewer points, and says so in its summary. The scans simulate one passage per speed
+    (``scan_passages``): the growth is linear at these amplitudes, and 1, 2 and 4 passages give
+    the same γ and phase to three figures at both crossings (the ``run.passages`` sensitivity,
+    docs/paper.md); the simulations, contrasts and sensitivities keep the paper cases' two."""
 
     groups: tuple[str, ...] = GROUPS
     scan_step_kmh: float = 1.0
     seeds: int = 8
+    scan_passages: int = 1
 
     def __post_init__(self) -> None:
         bad = [g for g in self.groups if g not in GROUPS]
@@ -124,12 +129,17 @@ class StudyPlan:
             )
         if not (isinstance(self.seeds, int) and 1 <= self.seeds <= 1000):
             raise ConfigError("--seeds", f"must be an integer in 1..1000, got {self.seeds!r}")
+        if not (isinstance(self.scan_passages, int) and 1 <= self.scan_passages <= 100):
+            raise ConfigError(
+                "--scan-passages", f"must be an integer in 1..100, got {self.scan_passages!r}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "groups": list(self.groups),
             "scan_step_kmh": self.scan_step_kmh,
             "seeds": self.seeds,
+            "scan_passages": self.scan_passages,
         }
 
 
@@ -211,7 +221,7 @@ def plan_runs(plan: StudyPlan) -> list[StudyRun]:
                     "scans",
                     s,
                     f"{_slug(v)} km/h",
-                    {"vehicle.speed_kmh": v},
+                    {"vehicle.speed_kmh": v, "run.passages": plan.scan_passages},
                 )
     if "ensembles" in plan.groups:
         for s in ("ISO-142", "ISO-198"):
@@ -370,7 +380,9 @@ class StudyResult:
             "# railcorr: the paper's study (Vila Tortosa et al. 2014)",
             "",
             f"railcorr {__version__}; plan: groups {', '.join(self.plan.groups)}, scans every "
-            f"{self.plan.scan_step_kmh:g} km/h, {self.plan.seeds} seeds per ensemble.",
+            f"{self.plan.scan_step_kmh:g} km/h ({self.plan.scan_passages} simulated "
+            f"passage{'s' if self.plan.scan_passages != 1 else ''} a speed), "
+            f"{self.plan.seeds} seeds per ensemble.",
             "",
             "## Findings",
             "",
