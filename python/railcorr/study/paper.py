@@ -614,7 +614,9 @@ def run_mechanism(
     process: the pressure centroid comes from the Python loop), as ``<name>.json`` (and
     ``<name>.png``) in ``out_dir``; with ``resume`` a finished one is read back, with
     ``collect`` only the finished ones are (nothing runs)."""
+    from railcorr.interaction import Passage
     from railcorr.study.mechanism import wear_mechanism
+    from railcorr.wheelset.cache import cached_wheelset
 
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -628,7 +630,14 @@ def run_mechanism(
                 continue
             if collect:
                 continue
-            m = wear_mechanism(_replaced(paper_case(sim), {"contact.model": model}))
+            case = _replaced(paper_case(sim), {"contact.model": model})
+            # the wheelset's modes from the disk cache the study's points filled (as theirs)
+            built = (
+                cached_wheelset(case.wheelset, progress=False)
+                if case.vehicle.wheelset == "flexible"
+                else None
+            )
+            m = wear_mechanism(case, passage=Passage(case, wheelset=built))
             m.save(path)
             if figures:
                 import matplotlib.pyplot as plt
