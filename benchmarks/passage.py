@@ -83,6 +83,8 @@ def main() -> None:
         "(relative to the history's largest value)",
     )
     args = ap.parse_args()
+    if args.compare_mode and args.model != "kalker":
+        ap.error("--compare-mode: the stepper's modes are Kalker's; use --model kalker")
     doc: dict[str, Any] = {"contact": {"model": args.model}}
     for item in args.set:
         key, sep, value = item.partition("=")
