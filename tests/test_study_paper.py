@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -313,3 +314,44 @@ def test_the_bf_case_in_full_gives_the_signs_docs_paper_reports(tmp_path: Path) 
     assert low["growth_rate"] < 0 and high["growth_rate"] < 0
     assert 45.0 < low["wear_phase_deg"] < 90.0
     assert -90.0 < high["wear_phase_deg"] < -45.0
+
+
+class _RecordingPool(ThreadPoolExecutor):
+    """One worker thread; records what is submitted, and fails the B-F screen as a lost worker
+    would (the future raises)."""
+
+    def __init__(self) -> None:
+        super().__init__(max_workers=1)
+        self.calls: list[str] = []
+
+    def submit(self, fn: Any, /, *args: Any, **kwargs: Any) -> Future[Any]:
+        from railcorr.sweep.worker import run_one_thread
+
+        task, task_args = (args[0], args[1:]) if fn is run_one_thread else (fn, args)
+        self.calls.append(task.__name__)
+        if task is paper.run_screen_one and task_args[0] == "B-F":
+            lost: Future[Any] = Future()
+            lost.set_exception(RuntimeError("worker lost"))
+            return lost
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_the_screen_runs_on_the_executor_beside_the_points(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: Any
+) -> None:
+    """The side tasks (here the screen) are submitted to the study's executor before the
+    points, so that they run beside them; one that fails there runs again in this process, and
+    the summary holds both crossings' screens as their files say."""
+    monkeypatch.setattr(paper, "paper_case", _miniature)
+    monkeypatch.setattr(paper, "SCAN_RANGES_KMH", {"B-F": (140.0, 144.0), "B-B": (196.0, 200.0)})
+    plan = StudyPlan(groups=("simulations", "screen"), seeds=1, scan_step_kmh=2.0)
+    with _RecordingPool() as pool:
+        res = run_study(tmp_path, pool, plan=plan, figures=False)
+    assert pool.calls == ["run_screen_one"] * 2 + ["run_point"] * 4
+    assert "run_screen_one('B-F'" in capsys.readouterr().err  # rerun here, said so
+    assert all(r["status"] == "ok" for r in res.rows)
+    assert res.screen == run_screen(tmp_path / "screen", step_kmh=2.0, resume=True)
+    assert set(res.screen) == {"B-F", "B-B"}
+    # resume: the side tasks that are done are not submitted again
+    assert paper.side_tasks(plan, tmp_path, resume=True) == []
+    assert len(paper.side_tasks(plan, tmp_path)) == 2

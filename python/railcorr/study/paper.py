@@ -13,13 +13,16 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from railcorr import __version__
 from railcorr._io import write_atomic
@@ -607,48 +610,77 @@ def judge(rows: Sequence[dict[str, Any]]) -> tuple[list[Finding], list[str]]:
     return out, notes
 
 
-def run_mechanism(
-    out_dir: str | Path, *, resume: bool = False, figures: bool = True, collect: bool = False
-) -> dict[str, Any]:
-    """The wear mechanism of each crossing under each contact model (one passage each, in this
-    process: the pressure centroid comes from the Python loop), as ``<name>.json`` (and
-    ``<name>.png``) in ``out_dir``; with ``resume`` a finished one is read back, with
-    ``collect`` only the finished ones are (nothing runs)."""
+def mechanism_file(out_dir: str | Path, sim: str, model: str) -> Path:
+    """The JSON file of one crossing's mechanism under one contact model."""
+    return Path(out_dir) / f"{sim.lower()}-{model}.json"
+
+
+def run_mechanism_one(sim: str, model: str, path: str | Path, figures: bool = True) -> str:
+    """One crossing's wear mechanism under one contact model (one Python-loop passage: the
+    pressure centroid comes from it), written to ``path`` (and its ``.png``/``.svg``). A plain
+    function of plain arguments, so that an executor's worker can run it beside the points."""
     from railcorr.interaction import Passage
     from railcorr.study.mechanism import wear_mechanism
     from railcorr.wheelset.cache import cached_wheelset
 
+    path = Path(path)
+    case = _replaced(paper_case(sim), {"contact.model": model})
+    # the wheelset's modes from the disk cache the study's points fill (as theirs)
+    built = (
+        cached_wheelset(case.wheelset, progress=False)
+        if case.vehicle.wheelset == "flexible"
+        else None
+    )
+    m = wear_mechanism(case, passage=Passage(case, wheelset=built))
+    m.save(path)
+    if figures:
+        import matplotlib.pyplot as plt
+
+        from railcorr.plotting import save_figure
+
+        fig = m.plot()
+        save_figure(fig, path.with_suffix(".png"))
+        plt.close(fig)
+    return str(path)
+
+
+def run_mechanism(
+    out_dir: str | Path, *, resume: bool = False, figures: bool = True, collect: bool = False
+) -> dict[str, Any]:
+    """The wear mechanism of each crossing under each contact model (one passage each, in this
+    process), as ``<name>.json`` (and ``<name>.png``) in ``out_dir``; with ``resume`` a
+    finished one is read back, with ``collect`` only the finished ones are (nothing runs)."""
     d = Path(out_dir)
     d.mkdir(parents=True, exist_ok=True)
     out: dict[str, Any] = {}
     for sim in CROSSINGS:
         for model in MECHANISM_MODELS:
-            name = f"{sim}, {model}"
-            path = d / f"{sim.lower()}-{model}.json"
-            if (resume or collect) and path.exists():
-                out[name] = json.loads(path.read_text())
-                continue
-            if collect:
-                continue
-            case = _replaced(paper_case(sim), {"contact.model": model})
-            # the wheelset's modes from the disk cache the study's points filled (as theirs)
-            built = (
-                cached_wheelset(case.wheelset, progress=False)
-                if case.vehicle.wheelset == "flexible"
-                else None
-            )
-            m = wear_mechanism(case, passage=Passage(case, wheelset=built))
-            m.save(path)
-            if figures:
-                import matplotlib.pyplot as plt
-
-                from railcorr.plotting import save_figure
-
-                fig = m.plot()
-                save_figure(fig, path.with_suffix(".png"))
-                plt.close(fig)
-            out[name] = json.loads(path.read_text())
+            path = mechanism_file(d, sim, model)
+            if not ((resume or collect) and path.exists()):
+                if collect:
+                    continue
+                run_mechanism_one(sim, model, path, figures)
+            out[f"{sim}, {model}"] = json.loads(path.read_text())
     return out
+
+
+def _scan_speeds(sim: str, step_kmh: float) -> NDArray[np.float64]:
+    lo, hi = SCAN_RANGES_KMH[sim]
+    return np.round(np.arange(lo, hi + 0.5 * step_kmh, step_kmh), 6)
+
+
+def screen_file(out_dir: str | Path, sim: str) -> Path:
+    """The SCREEN file of one crossing's scan range."""
+    return Path(out_dir) / f"{sim.lower()}.nc"
+
+
+def run_screen_one(sim: str, path: str | Path, step_kmh: float = 1.0) -> str:
+    """The linear screen through one crossing's scan range, saved to ``path`` (a SCREEN file);
+    a plain function of plain arguments, for an executor's worker."""
+    from railcorr.screening import screen
+
+    screen(paper_case(sim), _scan_speeds(sim, step_kmh)).save(path)
+    return str(path)
 
 
 def run_screen(
@@ -658,7 +690,6 @@ def run_screen(
     range: the second witness beside the time-domain scans. Per crossing, ``<sim>.nc`` (the
     SCREEN file) and, at the band of the corrugation, γ and wear phase per rail and speed with
     the speed bands where the rail grows."""
-    from railcorr.screening import screen
     from railcorr.screening.results import ScreenResult
 
     d = Path(out_dir)
@@ -666,14 +697,10 @@ def run_screen(
     out: dict[str, Any] = {}
     for sim in CROSSINGS:
         case = paper_case(sim)
-        path = d / f"{sim.lower()}.nc"
-        lo, hi = SCAN_RANGES_KMH[sim]
-        speeds = np.round(np.arange(lo, hi + 0.5 * step_kmh, step_kmh), 6)
-        if resume and path.exists():
-            res = ScreenResult.load(path)
-        else:
-            res = screen(case, speeds)
-            res.save(path)
+        path = screen_file(d, sim)
+        if not (resume and path.exists()):
+            run_screen_one(sim, path, step_kmh)
+        res = ScreenResult.load(path)
         lam = case.track.length_m / max(
             1, round(case.track.length_m / case.irregularity.wavelength_m)
         )
@@ -699,6 +726,46 @@ def run_screen(
     return out
 
 
+def side_tasks(
+    plan: StudyPlan, out_dir: str | Path, *, resume: bool = False, figures: bool = True
+) -> list[tuple[Callable[..., str], tuple[Any, ...]]]:
+    """The study's work besides its growth runs that is still to do: the mechanism's passages
+    and the screen's scans, as ``(function, arguments)`` an executor can run beside the points
+    (with ``resume``, what is finished is left out)."""
+    d = Path(out_dir)
+    out: list[tuple[Callable[..., str], tuple[Any, ...]]] = []
+    for group in ("mechanism", "screen"):
+        if group in plan.groups:
+            (d / group).mkdir(parents=True, exist_ok=True)
+    if "mechanism" in plan.groups:
+        for sim in CROSSINGS:
+            for model in MECHANISM_MODELS:
+                path = mechanism_file(d / "mechanism", sim, model)
+                if not (resume and path.exists()):
+                    out.append((run_mechanism_one, (sim, model, str(path), figures)))
+    if "screen" in plan.groups:
+        for sim in CROSSINGS:
+            path = screen_file(d / "screen", sim)
+            if not (resume and path.exists()):
+                out.append((run_screen_one, (sim, str(path), plan.scan_step_kmh)))
+    return out
+
+
+def _submit_side_tasks(
+    executor: Executor, side: Sequence[tuple[Callable[..., str], tuple[Any, ...]]]
+) -> list[Future[str]]:
+    if any(fn is run_mechanism_one for fn, _ in side):
+        # the flexible wheelset's modes into the disk cache once, before the workers read them
+        from railcorr.wheelset.cache import cached_wheelset
+
+        for sim in CROSSINGS:
+            if paper_case(sim).vehicle.wheelset == "flexible":
+                cached_wheelset(paper_case(sim).wheelset, progress=False)
+    from railcorr.sweep.worker import run_one_thread
+
+    return [executor.submit(run_one_thread, fn, *args) for fn, args in side]
+
+
 def run_study(
     out_dir: str | Path,
     executor: Any = None,
@@ -713,7 +780,9 @@ def run_study(
     """Run the study's points (``DIR/points/``), judge the findings, write ``DIR/summary.md``,
     ``DIR/summary.json`` and the figures (``DIR/figures/``).
 
-    ``executor``: as :func:`railcorr.sweep.run_points` (None: in this process). A failed point is
+    ``executor``: as :func:`railcorr.sweep.run_points` (None: in this process); the mechanism's
+    passages and the screen (:func:`side_tasks`) are submitted to it first, so that they run
+    beside the points, and one that fails there is run again in this process. A failed point is
     a row with its error, never an exception; ``resume`` reruns only missing or failed points;
     ``collect`` runs nothing new: it judges and summarises the finished points (the others are
     rows with status "not run"), e.g. while a cluster is still working through the plan."""
@@ -727,14 +796,37 @@ def run_study(
     unique = dispatch_order([(r.point, r.case) for r in runs if r.point == r.name])
     if collect:  # only what is finished: the others are rows "not run"
         unique = [(n, c) for n, c in unique if (d / "points" / f"{n}.nc").exists()]
-    outcomes = run_points(
-        unique,
-        d / "points",
-        executor,
-        resume=resume or collect,
-        progress=progress,
-        on_point=on_point,
-    )
+    # The mechanism's passages and the screen go to the executor first, so that they run beside
+    # the points instead of after them (the points, longest first, then fill the tail).
+    side = [] if collect else side_tasks(plan, d, resume=resume, figures=figures)
+    owned = None
+    if executor is not None and not isinstance(executor, Executor):
+        executor = owned = executor()  # one pool for the side tasks and the points
+    try:
+        futures = _submit_side_tasks(executor, side) if executor is not None else []
+        outcomes = run_points(
+            unique,
+            d / "points",
+            executor,
+            resume=resume or collect,
+            progress=progress,
+            on_point=on_point,
+        )
+        for i, (fn, args) in enumerate(side):
+            if futures:
+                try:
+                    futures[i].result()
+                    continue
+                except Exception as exc:  # a lost worker or a fault: once more, here, to see it
+                    print(
+                        f"railcorr: note: {fn.__name__}{args[:2]} failed on the executor "
+                        f"({type(exc).__name__}: {exc}); running it here",
+                        file=sys.stderr,
+                    )
+            fn(*args)
+    finally:
+        if owned is not None:
+            owned.shutdown(wait=True, cancel_futures=True)
     by_point = {name: o for (name, _), o in zip(unique, outcomes, strict=True)}
     rows = tuple(_row(r, by_point.get(r.point)) for r in runs)
     if collect:
@@ -743,8 +835,9 @@ def run_study(
             notes.append(f"collected only: {missing} of the plan's {len(rows)} runs have not run")
     findings, judged_notes = judge(rows)
     notes += judged_notes
+    # the side tasks are done: their files are read back
     mechanism = (
-        run_mechanism(d / "mechanism", resume=resume, figures=figures, collect=collect)
+        run_mechanism(d / "mechanism", resume=True, figures=figures, collect=collect)
         if "mechanism" in plan.groups
         else {}
     )
@@ -754,7 +847,7 @@ def run_study(
             + json.dumps(plan.to_dict())
         )
     witness = (
-        run_screen(d / "screen", step_kmh=plan.scan_step_kmh, resume=resume or collect)
+        run_screen(d / "screen", step_kmh=plan.scan_step_kmh, resume=True)
         if "screen" in plan.groups and not (collect and not (d / "screen").exists())
         else {}
     )
@@ -781,11 +874,16 @@ __all__ = [
     "dispatch_order",
     "growth_speed_bands",
     "judge",
+    "mechanism_file",
     "paper_case",
     "plan_runs",
     "relative_cost",
     "run_mechanism",
+    "run_mechanism_one",
     "run_screen",
+    "run_screen_one",
     "run_study",
     "scan_summary",
+    "screen_file",
+    "side_tasks",
 ]

@@ -16,10 +16,10 @@ import socket
 import time
 import tomllib
 import traceback
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,6 +31,7 @@ from railcorr.growth import checkpoint_path, run_growth
 from railcorr.interaction import Passage, PassageResult
 
 FloatArray = NDArray[np.float64]
+T = TypeVar("T")
 
 
 def pin_one_thread() -> None:
@@ -139,4 +140,11 @@ def run_point(task: PointTask) -> PointReport:
         marker.unlink(missing_ok=True)
 
 
-__all__ = ["PointReport", "PointTask", "pin_one_thread", "run_point"]
+def run_one_thread(fn: Callable[..., T], *args: Any) -> T:
+    """``fn(*args)`` with the numerical libraries on one thread: work an executor runs beside
+    the points (a study's mechanism and screen), as frugal with the cores as a point."""
+    with _one_thread():
+        return fn(*args)
+
+
+__all__ = ["PointReport", "PointTask", "pin_one_thread", "run_one_thread", "run_point"]
