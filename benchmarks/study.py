@@ -47,7 +47,8 @@ def run(groups: tuple[str, ...], workers: int, out: Path, verbose: bool) -> None
 
     result = run_study(out, process_pool(workers), plan=plan, figures=True, on_point=on_point)
     dt = time.perf_counter() - t0
-    # the points, then the rest of run_study (mechanism, screen, judges, figures)
+    # the points (the mechanism and the screen run beside them), then the rest of run_study
+    # (the judges, the summary, every figure)
     print(
         f"points {points_done[0] - t0:.0f} s, then {time.perf_counter() - points_done[0]:.0f} s",
         flush=True,
