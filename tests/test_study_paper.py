@@ -81,13 +81,17 @@ def test_every_run_is_its_simulation_with_only_the_named_values_replaced() -> No
     scans = [r for r in runs if r.group == "scans" and r.simulation == "B-F"]
     lo, hi = SCAN_RANGES_KMH["B-F"]
     assert [r.case.vehicle.speed_kmh for r in scans] == [lo + i for i in range(int(hi - lo) + 1)]
-    # the scans simulate one passage a speed: their crossing points are the one-passage
-    # sensitivities; the ensemble's seed 1 is the simulation itself
+    # the scans and the ensembles simulate one passage a speed or seed: the scans' crossing
+    # points are the one-passage sensitivities; the ensembles' seed 1 is not the simulation
     by = {r.name: r for r in runs}
-    assert all(r.case.run.passages == 1 for r in runs if r.group == "scans")
+    assert all(r.case.run.passages == 1 for r in runs if r.group in ("scans", "ensembles"))
     assert by["scan-bf-142kmh"].point == "sens-bf-run.passages=1"
     assert by["scan-bb-198kmh"].point == "sens-bb-run.passages=1"
-    assert by["ens-iso198-seed1"].point == "sim-iso198"
+    assert by["ens-iso198-seed1"].point == "ens-iso198-seed1"
+    assert by["sim-iso198"].case.run.passages == 2
+    # with the simulations' two passages the ensemble's seed 1 is the simulation itself
+    two_ens = {r.name: r for r in plan_runs(StudyPlan(ensemble_passages=2))}
+    assert two_ens["ens-iso198-seed1"].point == "sim-iso198"
     # with the simulations' two passages the crossing points are the simulations
     two = {r.name: r for r in plan_runs(StudyPlan(scan_passages=2))}
     assert two["scan-bf-142kmh"].point == "sim-bf"
@@ -103,6 +107,8 @@ def test_a_plan_refuses_what_it_cannot_run() -> None:
         StudyPlan(seeds=0)
     with pytest.raises(ConfigError, match="--scan-passages"):
         StudyPlan(scan_passages=0)
+    with pytest.raises(ConfigError, match=r"--ensemble-passages.*1\.\.100.*True"):
+        StudyPlan(ensemble_passages=True)
 
 
 def test_points_are_dispatched_longest_first() -> None:

@@ -58,6 +58,13 @@ def register(sub: Any) -> None:
         metavar="N",
         help="simulated passages per scan speed (default 1: γ converged, docs/paper.md)",
     )
+    q.add_argument(
+        "--ensemble-passages",
+        type=int,
+        default=1,
+        metavar="N",
+        help="simulated passages per ensemble seed (default 1: γ converged, docs/paper.md)",
+    )
     q.add_argument("--resume", action="store_true", help="rerun only missing or failed runs")
     q.add_argument(
         "--collect",
@@ -79,6 +86,7 @@ def _run(args: argparse.Namespace) -> int:
         scan_step_kmh=args.scan_step_kmh,
         seeds=args.seeds,
         scan_passages=args.scan_passages,
+        ensemble_passages=args.ensemble_passages,
     )
     runs = plan_runs(plan)
     n_points = len({r.point for r in runs})

@@ -111,12 +111,15 @@ class StudyPlan:
     with fewer points, and says so in its summary. The scans simulate one passage per speed
     (``scan_passages``): the growth is linear at these amplitudes, and 1, 2 and 4 passages give
     the same γ and phase to three figures at both crossings (the ``run.passages`` sensitivity,
-    docs/paper.md); the simulations, contrasts and sensitivities keep the paper cases' two."""
+    docs/paper.md); so do the ensembles' seeds (``ensemble_passages``: one passage gives each
+    band's γ as two do, docs/paper.md). The simulations, contrasts and sensitivities keep the
+    paper cases' two."""
 
     groups: tuple[str, ...] = GROUPS
     scan_step_kmh: float = 1.0
     seeds: int = 8
     scan_passages: int = 1
+    ensemble_passages: int = 1
 
     def __post_init__(self) -> None:
         bad = [g for g in self.groups if g not in GROUPS]
@@ -132,10 +135,12 @@ class StudyPlan:
             )
         if not (isinstance(self.seeds, int) and 1 <= self.seeds <= 1000):
             raise ConfigError("--seeds", f"must be an integer in 1..1000, got {self.seeds!r}")
-        if not (isinstance(self.scan_passages, int) and 1 <= self.scan_passages <= 100):
-            raise ConfigError(
-                "--scan-passages", f"must be an integer in 1..100, got {self.scan_passages!r}"
-            )
+        for flag, n in (
+            ("--scan-passages", self.scan_passages),
+            ("--ensemble-passages", self.ensemble_passages),
+        ):
+            if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 100):
+                raise ConfigError(flag, f"must be an integer in 1..100, got {n!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -143,6 +148,7 @@ class StudyPlan:
             "scan_step_kmh": self.scan_step_kmh,
             "seeds": self.seeds,
             "scan_passages": self.scan_passages,
+            "ensemble_passages": self.ensemble_passages,
         }
 
 
@@ -234,7 +240,7 @@ def plan_runs(plan: StudyPlan) -> list[StudyRun]:
                     "ensembles",
                     s,
                     f"seed {seed}",
-                    {"irregularity.seed": seed},
+                    {"irregularity.seed": seed, "run.passages": plan.ensemble_passages},
                 )
     # one point per distinct case: the first run of it names it
     first: dict[str, str] = {}
@@ -385,7 +391,8 @@ class StudyResult:
             f"railcorr {__version__}; plan: groups {', '.join(self.plan.groups)}, scans every "
             f"{self.plan.scan_step_kmh:g} km/h ({self.plan.scan_passages} simulated "
             f"passage{'s' if self.plan.scan_passages != 1 else ''} a speed), "
-            f"{self.plan.seeds} seeds per ensemble.",
+            f"{self.plan.seeds} seeds per ensemble ({self.plan.ensemble_passages} simulated "
+            f"passage{'s' if self.plan.ensemble_passages != 1 else ''} a seed).",
             "",
             "## Findings",
             "",
@@ -574,14 +581,18 @@ def judge(rows: Sequence[dict[str, Any]]) -> tuple[list[Finding], list[str]]:
         notes.append("finding 3 not judged: it needs both sinusoid simulations")
     ens = {}
     for sim in ("ISO-142", "ISO-198"):
-        members = [
-            r
-            for r in rows
-            if r["simulation"] == sim
-            and r["group"] in ("ensembles", "simulations")
-            and r["status"] == "ok"
-            and not r["values"].keys() - {"irregularity.seed"}
-        ]
+        # the seed ensemble; without it, the simulation (seed 1) alone
+        for group in ("ensembles", "simulations"):
+            members = [
+                r
+                for r in rows
+                if r["simulation"] == sim
+                and r["group"] == group
+                and r["status"] == "ok"
+                and not r["values"].keys() - {"irregularity.seed", "run.passages"}
+            ]
+            if members:
+                break
         files = sorted({r["run_file"] for r in members})
         if files:
             from railcorr.growth import GrowthResult
