@@ -72,6 +72,25 @@ def test_the_second_build_is_a_cache_hit_bit_for_bit(
     assert wc.cache_key(cfg) == wc.cache_key(WheelsetConfig.from_dict(dict(COARSE)))
 
 
+def test_the_damping_and_the_stiffening_share_the_modes_of_the_file(
+    store: tuple[Path, BuiltWheelset], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Values that only the rotating model reads are not part of the key: the file's modes
+    serve them, and the model built on loading is a fresh build's with their values."""
+    root, built = store
+    cfg = WheelsetConfig.from_dict(COARSE)
+    other = cfg.updated(
+        damping_ratio_wheel=0.02, damping_ratio_axle=0.03, centrifugal_stiffening=True
+    )
+    assert wc.cache_path(other, root) == wc.cache_path(cfg, root)
+    fresh = wc.build_wheelset(other, progress=False)
+    calls = _counting(monkeypatch, built)
+    loaded = wc.cached_wheelset(other, directory=root)
+    assert calls == []  # read, not built
+    _same_modes(loaded, fresh)
+    assert not np.array_equal(loaded.model.damping_ratio, built.model.damping_ratio)
+
+
 @pytest.mark.parametrize("damage", ["truncate", "flip", "foreign"])
 def test_a_damaged_cache_file_is_rebuilt_not_trusted(
     store: tuple[Path, BuiltWheelset],

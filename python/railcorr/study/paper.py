@@ -815,6 +815,12 @@ def run_study(
         executor = owned = executor()  # one pool for the side tasks and the points
     try:
         futures = _submit_side_tasks(executor, side) if executor is not None else []
+        if futures and progress:
+            print(
+                f"railcorr: {len(futures)} tasks besides the growth runs (the mechanism's "
+                "passages, the screen's scans) go first, beside the runs",
+                file=sys.stderr,
+            )
         outcomes = run_points(
             unique,
             d / "points",

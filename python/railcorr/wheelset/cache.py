@@ -6,7 +6,9 @@ Building the flexible wheelset (meshing and the eigen-solutions of every harmoni
 per point. :func:`cached_wheelset` keeps the modes and their labels in one ``.npz`` file per
 input, keyed by the SHA-256 of
 
-* the ``[wheelset]`` section (resolved, every key: :meth:`WheelsetConfig.to_dict`),
+* the ``[wheelset]`` section (resolved: :meth:`WheelsetConfig.to_dict`), every key but those
+  only the rotating model reads (:data:`MODEL_ONLY_KEYS`: the damping ratios, the centrifugal
+  stiffening),
 * the railcorr, numpy and scipy versions and a fingerprint of the wheelset code (the source of
   the modules that compute the modes: a development change of the finite elements is another
   key, not stale modes),
@@ -49,6 +51,10 @@ CACHE_FORMAT = "railcorr.WheelsetModes/1"
 CACHE_ENV = "RAILCORR_CACHE_DIR"
 #: The modules whose source decides the modes (their text is part of the key).
 _CODE = ("fe.py", "config.py", "geometry.py", "rotating.py", "prestress.py")
+#: Keys of ``[wheelset]`` that only the rotating model reads (rebuilt from the modes on every
+#: load), not the modes: configurations differing in them share one file, so that a study's
+#: damping and stiffening sensitivities read the modes the other points built.
+MODEL_ONLY_KEYS = frozenset({"damping_ratio_wheel", "damping_ratio_axle", "centrifugal_stiffening"})
 _MODE_ARRAYS = ("n", "family", "omega", "shape", "shapes", "rigid")
 _LABEL_ARRAYS = ("type", "nodal_circles", "symmetry", "label")
 
@@ -87,7 +93,7 @@ def cache_key(cfg: WheelsetConfig) -> str:
         "numpy": np.__version__,
         "scipy": scipy.__version__,
         "code": _code_fingerprint(),
-        "wheelset": cfg.to_dict(),
+        "wheelset": {k: x for k, x in cfg.to_dict().items() if k not in MODEL_ONLY_KEYS},
     }
     return hashlib.sha256(tomli_w.dumps(doc).encode()).hexdigest()
 
