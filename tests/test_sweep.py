@@ -305,18 +305,28 @@ def test_the_cli_on_a_dask_cluster_over_tls_gives_the_same_arrays(
     the CLI as a process with ``--scheduler tls://...`` and the certificate files; exit status 3
     for the sweep with failed points; ``--json`` and ``--plot``."""
     distributed = pytest.importorskip("distributed")
+    import dask
+
     pem, sec = _self_signed(tmp_path)
     doc = {k: dict(v) for k, v in SMALL.items()}
     (tmp_path / "case.toml").write_text(tomli_w.dumps(doc))
-    with distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=False,
-        host="127.0.0.1",
-        protocol="tls",
-        security=sec,
-        dashboard_address=None,
-    ) as cluster:
+    # Workers that are threads of this process enter and leave Client.as_current, which sets
+    # dask's global config, concurrently: the last to leave can restore "dask.distributed"
+    # after the cluster is gone, and every later xarray write of this process would then ask
+    # for a client. The outer set restores the config as it was when the test leaves.
+    before = dask.config.get("scheduler", None)
+    with (
+        dask.config.set(scheduler=before),
+        distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=False,
+            host="127.0.0.1",
+            protocol="tls",
+            security=sec,
+            dashboard_address=None,
+        ) as cluster,
+    ):
         address = cluster.scheduler_address
         assert address.startswith("tls://127.0.0.1:")
         p = _cli(
@@ -340,6 +350,7 @@ def test_the_cli_on_a_dask_cluster_over_tls_gives_the_same_arrays(
             "map.png",
             cwd=tmp_path,
         )
+    assert dask.config.get("scheduler", None) == before
     assert p.returncode == 3, p.stderr  # two points failed: said, and recorded
     assert "2 of 4 points failed" in p.stderr and "run.coupling" in p.stderr
     summary = json.loads(p.stdout)
