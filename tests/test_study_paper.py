@@ -361,3 +361,6 @@ def test_the_screen_runs_on_the_executor_beside_the_points(
     # resume: the side tasks that are done are not submitted again
     assert paper.side_tasks(plan, tmp_path, resume=True) == []
     assert len(paper.side_tasks(plan, tmp_path)) == 2
+    # a screen of another scan step is stale, not done: a resume with 1 km/h redoes both
+    finer = StudyPlan(groups=("simulations", "screen"), seeds=1, scan_step_kmh=1.0)
+    assert [a[0] for _, a in paper.side_tasks(finer, tmp_path, resume=True)] == ["B-F", "B-B"]

@@ -685,6 +685,17 @@ def screen_file(out_dir: str | Path, sim: str) -> Path:
     return Path(out_dir) / f"{sim.lower()}.nc"
 
 
+def _screen_done(path: Path, sim: str, step_kmh: float) -> bool:
+    """A SCREEN file of this crossing's scan at this step (another step's file is stale)."""
+    from railcorr.screening.results import ScreenResult
+
+    if not path.exists():
+        return False
+    speeds = np.asarray(ScreenResult.load(path).speed_kmh, dtype=float)
+    want = _scan_speeds(sim, step_kmh)
+    return speeds.shape == want.shape and bool(np.allclose(speeds, want, rtol=0, atol=1e-6))
+
+
 def run_screen_one(sim: str, path: str | Path, step_kmh: float = 1.0) -> str:
     """The linear screen through one crossing's scan range, saved to ``path`` (a SCREEN file);
     a plain function of plain arguments, for an executor's worker."""
@@ -709,7 +720,7 @@ def run_screen(
     for sim in CROSSINGS:
         case = paper_case(sim)
         path = screen_file(d, sim)
-        if not (resume and path.exists()):
+        if not (resume and _screen_done(path, sim, step_kmh)):
             run_screen_one(sim, path, step_kmh)
         res = ScreenResult.load(path)
         lam = case.track.length_m / max(
@@ -757,7 +768,7 @@ def side_tasks(
     if "screen" in plan.groups:
         for sim in CROSSINGS:
             path = screen_file(d / "screen", sim)
-            if not (resume and path.exists()):
+            if not (resume and _screen_done(path, sim, plan.scan_step_kmh)):
                 out.append((run_screen_one, (sim, str(path), plan.scan_step_kmh)))
     return out
 
