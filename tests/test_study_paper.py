@@ -96,6 +96,33 @@ def test_every_run_is_its_simulation_with_only_the_named_values_replaced() -> No
     two = {r.name: r for r in plan_runs(StudyPlan(scan_passages=2))}
     assert two["scan-bf-142kmh"].point == "sim-bf"
     assert two["scan-bb-198kmh"].point == "sim-bb"
+    # the contrasts and sensitivities whose step is costly simulate one passage, and say so
+    costly = {
+        n
+        for n, r in by.items()
+        if r.group in ("contrasts", "sensitivities")
+        and paper.step_factor(r.case) >= paper.COSTLY_STEP_FACTOR
+    }
+    assert costly == {
+        f"{g}-{t}-{v}"
+        for t in ("bf", "bb")
+        for g, v in (
+            ("contrast", "quasi-steady"),
+            ("sens", "contact.element_size_m=0.00075"),
+            ("sens", "contact.element_size_m=0.0005"),
+        )
+    }
+    for n in costly:
+        assert by[n].case.run.passages == 1 and by[n].values["run.passages"] == 1
+        assert by[n].variant.endswith(" (1 passage)"), by[n].variant
+    assert by["contrast-bf-rigid-wheelset"].case.run.passages == 2
+    assert by["sens-bf-run.passages=4"].case.run.passages == 4
+    assert by["sens-bb-run.passages=4"].variant == "run.passages = 4"
+    # with the simulations' two passages they are the paper case's, under their plain names
+    two_costly = {r.name: r for r in plan_runs(StudyPlan(costly_passages=2))}
+    for n in costly:
+        assert two_costly[n].case.run.passages == 2 and "run.passages" not in two_costly[n].values
+        assert not two_costly[n].variant.endswith("passage)")
 
 
 def test_a_plan_refuses_what_it_cannot_run() -> None:
@@ -109,6 +136,8 @@ def test_a_plan_refuses_what_it_cannot_run() -> None:
         StudyPlan(scan_passages=0)
     with pytest.raises(ConfigError, match=r"--ensemble-passages.*1\.\.100.*True"):
         StudyPlan(ensemble_passages=True)
+    with pytest.raises(ConfigError, match=r"--costly-passages.*1\.\.100.*0"):
+        StudyPlan(costly_passages=0)
 
 
 def test_points_are_dispatched_longest_first() -> None:

@@ -65,6 +65,16 @@ def register(sub: Any) -> None:
         metavar="N",
         help="simulated passages per ensemble seed (default 1: γ converged, docs/paper.md)",
     )
+    q.add_argument(
+        "--costly-passages",
+        type=int,
+        default=1,
+        metavar="N",
+        help=(
+            "simulated passages of the 0.75/0.5 mm meshes and the quasi-steady contrasts "
+            "(default 1: γ converged, docs/paper.md)"
+        ),
+    )
     q.add_argument("--resume", action="store_true", help="rerun only missing or failed runs")
     q.add_argument(
         "--collect",
@@ -87,6 +97,7 @@ def _run(args: argparse.Namespace) -> int:
         seeds=args.seeds,
         scan_passages=args.scan_passages,
         ensemble_passages=args.ensemble_passages,
+        costly_passages=args.costly_passages,
     )
     runs = plan_runs(plan)
     n_points = len({r.point for r in runs})

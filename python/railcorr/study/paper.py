@@ -112,14 +112,17 @@ class StudyPlan:
     (``scan_passages``): the growth is linear at these amplitudes, and 1, 2 and 4 passages give
     the same γ and phase to three figures at both crossings (the ``run.passages`` sensitivity,
     docs/paper.md); so do the ensembles' seeds (``ensemble_passages``: one passage gives each
-    band's γ as two do, docs/paper.md). The simulations, contrasts and sensitivities keep the
-    paper cases' two."""
+    band's γ as two do, docs/paper.md); so do the contrasts and sensitivities whose contact
+    step costs at least ``COSTLY_STEP_FACTOR`` 1 mm Kalker steps (the 0.75 and 0.5 mm meshes,
+    the quasi-steady contrasts: ``costly_passages``). The simulations and the other contrasts
+    and sensitivities keep the paper cases' two."""
 
     groups: tuple[str, ...] = GROUPS
     scan_step_kmh: float = 1.0
     seeds: int = 8
     scan_passages: int = 1
     ensemble_passages: int = 1
+    costly_passages: int = 1
 
     def __post_init__(self) -> None:
         bad = [g for g in self.groups if g not in GROUPS]
@@ -138,6 +141,7 @@ class StudyPlan:
         for flag, n in (
             ("--scan-passages", self.scan_passages),
             ("--ensemble-passages", self.ensemble_passages),
+            ("--costly-passages", self.costly_passages),
         ):
             if not (isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 100):
                 raise ConfigError(flag, f"must be an integer in 1..100, got {n!r}")
@@ -149,6 +153,7 @@ class StudyPlan:
             "seeds": self.seeds,
             "scan_passages": self.scan_passages,
             "ensemble_passages": self.ensemble_passages,
+            "costly_passages": self.costly_passages,
         }
 
 
@@ -199,7 +204,19 @@ def plan_runs(plan: StudyPlan) -> list[StudyRun]:
     runs: list[StudyRun] = []
 
     def add(name: str, group: str, sim: str, variant: str, values: Mapping[str, Any]) -> None:
-        runs.append(StudyRun(name, group, sim, variant, dict(values), _replaced(base[sim], values)))
+        case = _replaced(base[sim], values)
+        if (
+            group in ("contrasts", "sensitivities")
+            and "run.passages" not in values
+            and step_factor(case) >= COSTLY_STEP_FACTOR
+            and plan.costly_passages != case.run.passages
+        ):
+            # a costly step: the passages that converge γ (the run.passages sensitivity)
+            n = plan.costly_passages
+            values = {**values, "run.passages": n}
+            variant = f"{variant} ({n} passage{'s' if n != 1 else ''})"
+            case = _replaced(base[sim], values)
+        runs.append(StudyRun(name, group, sim, variant, dict(values), case))
 
     if "simulations" in plan.groups:
         for s in SIMULATIONS:
@@ -259,18 +276,27 @@ def plan_runs(plan: StudyPlan) -> list[StudyRun]:
 KALKER_STEP_EXPONENT = 3.6
 QUASI_STEADY_STEP_FACTOR = 8.0
 FASTSIM_STEP_FACTOR = 0.2
+#: A contrast or sensitivity whose step costs at least this many 1 mm Kalker steps simulates
+#: ``StudyPlan.costly_passages`` passages: the 0.75 and 0.5 mm meshes and the quasi-steady
+#: contrasts, half of the study's work at two passages (docs/benchmarks.md).
+COSTLY_STEP_FACTOR = 2.0
+
+
+def step_factor(case: Case) -> float:
+    """The estimated cost of one of ``case``'s steps in Kalker steps at 1 mm."""
+    c = case.contact
+    if c.model != "kalker":
+        return FASTSIM_STEP_FACTOR
+    factor = (1e-3 / c.element_size_m) ** KALKER_STEP_EXPONENT
+    return factor * (QUASI_STEADY_STEP_FACTOR if c.rolling == "steady" else 1.0)
 
 
 def relative_cost(case: Case) -> float:
     """A point's estimated cost in Kalker steps at 1 mm (passages × steps × the step's factor):
     the study dispatches its points longest first, so that no long point starts last and keeps
     one worker busy while the others wait (longest-processing-time order)."""
-    c = case.contact
     steps = case.run.passages * (case.run.run_in_m + case.track.length_m) / case.step_m
-    if c.model != "kalker":
-        return steps * FASTSIM_STEP_FACTOR
-    factor = (1e-3 / c.element_size_m) ** KALKER_STEP_EXPONENT
-    return steps * factor * (QUASI_STEADY_STEP_FACTOR if c.rolling == "steady" else 1.0)
+    return steps * step_factor(case)
 
 
 def dispatch_order(points: Sequence[tuple[str, Case]]) -> list[tuple[str, Case]]:
@@ -392,7 +418,9 @@ class StudyResult:
             f"{self.plan.scan_step_kmh:g} km/h ({self.plan.scan_passages} simulated "
             f"passage{'s' if self.plan.scan_passages != 1 else ''} a speed), "
             f"{self.plan.seeds} seeds per ensemble ({self.plan.ensemble_passages} simulated "
-            f"passage{'s' if self.plan.ensemble_passages != 1 else ''} a seed).",
+            f"passage{'s' if self.plan.ensemble_passages != 1 else ''} a seed); the costly "
+            f"contrasts and sensitivities (a step ≥ {COSTLY_STEP_FACTOR:g} 1 mm Kalker steps) "
+            f"{self.plan.costly_passages} passage{'s' if self.plan.costly_passages != 1 else ''}.",
             "",
             "## Findings",
             "",
