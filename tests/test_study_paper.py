@@ -294,16 +294,21 @@ def test_the_command_collects_and_refuses_by_flag(tmp_path: Path, capsys: Any) -
                 "simulations",
                 "--no-progress",
                 "--json",
+                "--costly-passages",
+                "2",
             ]
         )
         == 0
     )
     doc = json.loads(capsys.readouterr().out)
+    assert doc["plan"]["costly_passages"] == 2
     assert {r["status"] for r in doc["runs"]} == {"not run"}
     assert doc["findings"] == [] and any("finding 1 not judged" in n for n in doc["notes"])
     assert not (out / "points").exists() or not any((out / "points").iterdir())
     assert main(["study", "paper", "--out", str(out), "--only", "speeds"]) == 2
     assert "--only" in capsys.readouterr().err
+    assert main(["study", "paper", "--out", str(out), "--costly-passages", "0"]) == 2
+    assert "--costly-passages" in capsys.readouterr().err
 
 
 @pytest.mark.slow

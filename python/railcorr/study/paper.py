@@ -419,7 +419,8 @@ class StudyResult:
             f"passage{'s' if self.plan.scan_passages != 1 else ''} a speed), "
             f"{self.plan.seeds} seeds per ensemble ({self.plan.ensemble_passages} simulated "
             f"passage{'s' if self.plan.ensemble_passages != 1 else ''} a seed); the costly "
-            f"contrasts and sensitivities (a step ≥ {COSTLY_STEP_FACTOR:g} 1 mm Kalker steps) "
+            f"contrasts and sensitivities (a step costing ≥ {COSTLY_STEP_FACTOR:g} steps of the "
+            "1 mm Kalker contact) "
             f"{self.plan.costly_passages} passage{'s' if self.plan.costly_passages != 1 else ''}.",
             "",
             "## Findings",
