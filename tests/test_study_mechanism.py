@@ -182,3 +182,22 @@ def test_the_mechanism_needs_a_sinusoid() -> None:
     case = Case.from_dict({"irregularity": {"kind": "none"}, "track": {"n_bays": 4}})
     with pytest.raises(ConfigError, match=r"irregularity\.kind"):
         wear_mechanism(case)
+
+
+@pytest.mark.parametrize("model", ["kalker", "hertz-fastsim"])
+def test_the_compiled_loop_gives_the_reference_loops_mechanism(model: str) -> None:
+    """The mechanism's passage runs on the compiled loop, whose step hook carries the pressure
+    centroid: every part, the pressure's shift included, is the Python reference loop's to
+    round-off (the loops agree to 1e-9, tests/test_interaction_compiled.py). A centroid taken
+    about the wrong origin, or with the wear's weights, moves the patch shift by far more."""
+    case = _short_case(model)
+    fast = wear_mechanism(case)
+    ref = wear_mechanism(case, engine="python")
+    for a, b in zip(fast.rails, ref.rails, strict=True):
+        for name in ("total", "normal", "creepage", "nonsteady", "patch_shift", "shape"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert abs(x - y) <= 1e-9 * abs(b.total), (model, a.rail, name, x, y)
+        assert abs(a.pressure_shift - b.pressure_shift) <= 1e-9 * abs(b.geometric_shift)
+        assert a.mean_centroid_m == pytest.approx(b.mean_centroid_m, rel=1e-9, abs=1e-15)
+    with pytest.raises(ConfigError, match="engine"):
+        wear_mechanism(case, engine="fortran")

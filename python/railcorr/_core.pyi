@@ -397,12 +397,17 @@ class PassageLoop:
     ) -> (
         tuple[
             int,
-            list[tuple[float, float, float, float, float, float, npt.NDArray[np.float64] | None]],
+            list[
+                tuple[
+                    float, float, float, float, float, float, float, npt.NDArray[np.float64] | None
+                ]
+            ],
         ]
         | None
     ):
         """The last step's (rail node of the centre, per rail (normal_force_N, force_x_N,
-        force_y_N, spin_moment_Nm, approach_m, area_m2, wear at the contact points or None))."""
+        force_y_N, spin_moment_Nm, approach_m, area_m2, pressure_centroid_m, wear at the
+        contact points or None))."""
     def fastsim_steps(self, rail: int) -> int | None:
         """Steps rolled by the rail's FASTSIM grid since rest (None for a Kalker wheel)."""
 

@@ -543,7 +543,8 @@ impl PassageLoop {
     }
 
     /// The last step's outcomes by rail: (rail node of the centre, [(normal_force_N,
-    /// force_x_N, force_y_N, spin_moment_Nm, approach_m, area_m2, wear_m or None)] × 2), or
+    /// force_x_N, force_y_N, spin_moment_Nm, approach_m, area_m2, pressure_centroid_m,
+    /// wear_m or None)] × 2), or
     /// None before the first step; wear_m (the contact points' depths, Kalker: nodes, FASTSIM:
     /// elements (ny, nx) flattened) where the step computed it.
     #[allow(clippy::type_complexity)]
@@ -553,6 +554,7 @@ impl PassageLoop {
     ) -> Option<(
         usize,
         Vec<(
+            f64,
             f64,
             f64,
             f64,
@@ -574,6 +576,7 @@ impl PassageLoop {
                     o.spin_moment,
                     o.approach,
                     o.area,
+                    o.pressure_centroid,
                     w,
                 )
             })

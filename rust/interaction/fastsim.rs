@@ -453,6 +453,8 @@ pub struct Outcome {
     pub spin_moment: f64,
     pub approach: f64,
     pub area: f64,
+    /// x of the normal force's centre relative to the contact centre, m (Hertz: 0).
+    pub pressure_centroid: f64,
 }
 
 impl HertzFastsimWheel {
@@ -495,6 +497,8 @@ impl HertzFastsimWheel {
             // the rigid approach of the nominal surfaces (the rail height is not part of it)
             approach: hz.approach - zc,
             area: std::f64::consts::PI * hz.a * hz.b,
+            // Hertz's ellipse sits at the contact centre
+            pressure_centroid: 0.0,
         })
     }
 }

@@ -163,6 +163,13 @@ impl KalkerWheel {
                 *d = self.kw * nr.pressure[q] * tr.sx[q].hypot(tr.sy[q]);
             }
         }
+        // where the non-Hertzian patch carries its load: it shifts over a corrugated rail
+        let x = &kernel.mesh().x;
+        let (total, moment) = nr
+            .pressure
+            .iter()
+            .zip(x)
+            .fold((0.0, 0.0), |(t, m), (&p, &xq)| (t + p, m + p * xq));
         Ok(Outcome {
             normal_force: nr.normal_force,
             force_x: tr.force_x,
@@ -170,6 +177,7 @@ impl KalkerWheel {
             spin_moment: tr.spin_moment,
             approach: nr.approach,
             area: nr.contact_area,
+            pressure_centroid: if total > 0.0 { moment / total } else { 0.0 },
         })
     }
 }

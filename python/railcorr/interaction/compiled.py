@@ -214,10 +214,10 @@ def _outcomes(
     assert last is not None
     ic, rails = last
     outs = []
-    for wheel, (n, fx, fy, mz, approach, area, dz) in zip(passage.wheels, rails, strict=True):
+    for wheel, (n, fx, fy, mz, approach, area, xp, dz) in zip(passage.wheels, rails, strict=True):
         if dz is not None and isinstance(wheel, HertzFastsimWheel):
             dz = dz.reshape(wheel.grid.y_m.size, wheel.grid.x_m.size)
-        outs.append(ContactOutcome(n, fx, fy, mz, approach, area, dz))
+        outs.append(ContactOutcome(n, fx, fy, mz, approach, area, dz, pressure_centroid_m=xp))
     return ic, (outs[0], outs[1])
 
 

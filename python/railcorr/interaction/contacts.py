@@ -41,7 +41,7 @@ class ContactOutcome:
     ``wear_m``: Archard's wear depth of the step (eq 18) at the model's own points (Kalker: the
     inner lattice nodes; FASTSIM: the grid elements), or None when not asked for.
     ``pressure_centroid_m``: x of the normal force's centre relative to the contact centre (the
-    patch's shift over a corrugated surface), from the Python loop only (None from the compiled).
+    patch's shift over a corrugated surface; 0 for Hertz's ellipse), from either loop.
     """
 
     normal_force_N: float

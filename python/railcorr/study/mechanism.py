@@ -32,8 +32,8 @@ where (x − x_c)/R = z′, so the patch leads by s = R z′ (Ẑ·ikR) and lays
 over the crests, W ≈ V̄ R k² (in phase: it wears the crests); Hertz's ellipse placed at the
 contact centre cannot shift. The non-steady part is what the quasi-steady sensitivities leave:
 the creep force's and the slip zone's lag behind the fluctuating force and creepage. The parts
-sum to W exactly. The pressure centroid comes from the Python loop (the compiled loop's hook
-carries only the wear), so a mechanism passage runs there.
+sum to W exactly. The passage runs on the compiled loop, whose step hook carries the wear and
+the pressure centroid (the Python reference loop gives the same parts to round-off).
 
 The phase of every part is that of the growth report (:func:`railcorr.spectra.phase_at_wavelength`):
 0° wear on the crests (decay), ±180° wear in the troughs (growth); γ ≈ −Re W per real passage.
@@ -279,8 +279,11 @@ def steady_centre_wear(
     return V, float(wc @ x) / V if V > 0.0 else 0.0, o.force_x_N
 
 
-def wear_mechanism(case: Case, *, passage: Passage | None = None) -> MechanismResult:
-    """Run one passage of a sinusoid case and split its wear at f_c into parts (module docs)."""
+def wear_mechanism(
+    case: Case, *, passage: Passage | None = None, engine: str = "compiled"
+) -> MechanismResult:
+    """Run one passage of a sinusoid case and split its wear at f_c into parts (module docs);
+    ``engine`` as in :meth:`railcorr.interaction.Passage.run`."""
     irr = case.irregularity
     if irr.kind != "sinusoid":
         raise ConfigError("irregularity.kind", f"the mechanism needs a sinusoid, got {irr.kind!r}")
@@ -292,7 +295,7 @@ def wear_mechanism(case: Case, *, passage: Passage | None = None) -> MechanismRe
     pts = [_points(w) for w in p.wheels]
     weights = [centre_line_weights(x, y, dy) for x, y, dy in pts]
     col = _Collector([x for x, _, _ in pts], weights, p.n_lap, k)
-    res = p.run(surfaces, on_step=col, engine="python")
+    res = p.run(surfaces, on_step=col, engine=engine)
     flat = tuple(
         RailSurface(L, np.zeros_like(s.z_m), s.y_m, {"origin": "smooth"}) for s in surfaces
     )

@@ -656,9 +656,9 @@ def mechanism_file(out_dir: str | Path, sim: str, model: str) -> Path:
 
 
 def run_mechanism_one(sim: str, model: str, path: str | Path, figures: bool = True) -> str:
-    """One crossing's wear mechanism under one contact model (one Python-loop passage: the
-    pressure centroid comes from it), written to ``path`` (and its ``.png``/``.svg``). A plain
-    function of plain arguments, so that an executor's worker can run it beside the points."""
+    """One crossing's wear mechanism under one contact model (one passage), written to
+    ``path`` (and its ``.png``/``.svg``). A plain function of plain arguments, so that an
+    executor's worker can run it beside the points."""
     from railcorr.interaction import Passage
     from railcorr.study.mechanism import wear_mechanism
     from railcorr.wheelset.cache import cached_wheelset
