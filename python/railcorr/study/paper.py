@@ -278,7 +278,7 @@ QUASI_STEADY_STEP_FACTOR = 8.0
 FASTSIM_STEP_FACTOR = 0.2
 #: A contrast or sensitivity whose step costs at least this many 1 mm Kalker steps simulates
 #: ``StudyPlan.costly_passages`` passages: the 0.75 and 0.5 mm meshes and the quasi-steady
-#: contrasts, half of the study's work at two passages (docs/benchmarks.md).
+#: contrasts, two fifths of the study's work at two passages (docs/benchmarks.md).
 COSTLY_STEP_FACTOR = 2.0
 
 
